@@ -15,7 +15,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from truth import scenario, truth_flight  # noqa: E402
 
-from airdrop.diagnosis import diagnose  # noqa: E402
+from airdrop.diagnose.diagnosis import diagnose  # noqa: E402
 from airdrop.scenario import scenario_dict, validate_data  # noqa: E402
 
 NOISE = {"altitude_m": 2.0, "v_up_mps": 0.3, "north_m": 3.0, "east_m": 3.0}

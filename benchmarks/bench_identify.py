@@ -21,9 +21,16 @@ import time
 import numpy as np
 import pandas as pd
 
-from airdrop.fitting import PAPER_GA, fly_sampled, identify_problem, make_problem, parallel, simulate_channels
-from airdrop.model import compile_scenario
+from airdrop.identify.problem import (
+    PAPER_GA,
+    fly_sampled,
+    identify_problem,
+    make_problem,
+    parallel,
+    simulate_channels,
+)
 from airdrop.scenario import load_scenario
+from airdrop.scenario.compile import compile_scenario
 
 TRUTH = {"parachutes.test.cd": 0.7616, "parachutes.test.inflation.gain": 1.191,
          "parachutes.test.inflation.exponent": 4.393, "parachutes.test.unloading.initial_ratio": 0.747,

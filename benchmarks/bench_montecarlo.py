@@ -24,7 +24,6 @@ import tempfile
 import time
 from pathlib import Path
 
-
 ROCKETPY_SIM_S_PER_WALL_S = 590.0 / 0.23  # ~2565
 
 
@@ -54,9 +53,9 @@ def cli_run(args: list[str], time_v: bool = True) -> dict:
 def throughput(n: int = 300) -> dict:
     """Dispersed paper flights on one core through run_batch: simulated s per wall s."""
     from airdrop.core import layout as L
-    from airdrop.dispersion import parse_dispersions
-    from airdrop.model import compile_scenario, run_batch
+    from airdrop.montecarlo.dispersion import parse_dispersions
     from airdrop.scenario import load_scenario
+    from airdrop.scenario.compile import compile_scenario, run_batch
 
     scen, base, _ = load_scenario(None)
     comp = compile_scenario(scen, base)
@@ -77,7 +76,7 @@ def throughput(n: int = 300) -> dict:
 
 def in_process(n: int, jobs: int, tmp: Path) -> dict:
     """run_montecarlo twice in this process: the second run has loky workers already started."""
-    from airdrop.montecarlo import run_montecarlo
+    from airdrop.montecarlo.runner import run_montecarlo
 
     run_montecarlo(None, tmp / "warmup", n=4 * jobs, jobs=jobs, quiet=True, overwrite=True)
     t0 = time.perf_counter()

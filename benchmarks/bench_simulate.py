@@ -12,8 +12,8 @@ import time
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 from airdrop.core import layout as L  # noqa: E402
-from airdrop.model import compile_scenario, run_one  # noqa: E402
 from airdrop.scenario import load_scenario  # noqa: E402
+from airdrop.scenario.compile import compile_scenario, run_one  # noqa: E402
 
 
 def timeit(fn, repeat=30):

@@ -6,7 +6,6 @@ import json
 import pandas as pd
 import pytest
 import yaml
-
 from conftest import reference_drop, run_cli, write_yaml
 
 TRAJ = ["time_s", "north_m", "east_m", "altitude_m", "v_north_mps", "v_east_mps", "v_up_mps", "airspeed_mps", "mach",
@@ -45,6 +44,7 @@ def test_set_overrides_and_latlon(tmp_path):
     assert r.returncode == 0, r.stderr
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     r0 = run_cli("simulate", scen, "--out", tmp_path / "o0")
+    assert r0.returncode == 0, r0.stderr
     s0 = json.loads((tmp_path / "o0" / "summary.json").read_text())
     assert s["landing"]["time_s"] < s0["landing"]["time_s"]  # half the drag area: faster fall
     assert s["landing"]["north_m"] < -100  # blown south

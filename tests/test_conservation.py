@@ -8,15 +8,14 @@ equations (the paper's eq. 3 is garbled) independently of any reference output.
 
 import numpy as np
 import pytest
+from conftest import reference_drop
 
 from airdrop.core import layout as L
-from airdrop.core.aerodynamics import N_CS, CS_DEPLOYED, CS_FROM, CS_TO
+from airdrop.core.aerodynamics import CS_DEPLOYED, CS_FROM, CS_TO, N_CS
 from airdrop.core.dynamics import dcm, energy_and_impulses
 from airdrop.core.integrator import initial_state
-from airdrop.model import compile_scenario, run_one
 from airdrop.scenario import validate_data
-
-from conftest import reference_drop
+from airdrop.scenario.compile import compile_scenario, run_one
 
 
 def _free_body(alpha26):

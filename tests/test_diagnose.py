@@ -11,12 +11,11 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-
-from airdrop.diagnosis import diagnose
-from airdrop.scenario import scenario_dict, validate_data
-
 from conftest import run_cli
 from truth import scenario, truth_flight
+
+from airdrop.diagnose.diagnosis import diagnose
+from airdrop.scenario import scenario_dict, validate_data
 
 NOISE = {"altitude_m": 2.0, "v_up_mps": 0.3, "north_m": 3.0, "east_m": 3.0, "force_n": 15.0}
 

@@ -1,4 +1,4 @@
-"""Dispersion parsing and sampling (airdrop.dispersion) against independent truth.
+"""Dispersion parsing and sampling (airdrop.montecarlo.dispersion) against independent truth.
 
 Truth is the requested distribution itself (scipy.stats moments and Kolmogorov-Smirnov tests), the
 closed-form Gaussian-copula rank correlation 6/pi asin(rho/2), and the (seed, i) sampling contract.
@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from airdrop.dispersion import gust_seeds, parse_dispersions
 from airdrop.errors import InputError
-from airdrop.model import compile_scenario
+from airdrop.montecarlo.dispersion import gust_seeds, parse_dispersions
 from airdrop.scenario import load_scenario
+from airdrop.scenario.compile import compile_scenario
 
 SMALL = Path(__file__).parent / "data" / "mc_small.yaml"
 N = 20_000

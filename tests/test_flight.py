@@ -4,14 +4,13 @@ import math
 
 import numpy as np
 import pytest
+from conftest import reference_drop
 from scipy.integrate import solve_ivp
 
 from airdrop.core import layout as L
 from airdrop.core.atmosphere import air, us76_state
-from airdrop.model import compile_scenario, run_one, trajectory_table
 from airdrop.scenario import load_scenario, validate_data
-
-from conftest import reference_drop
+from airdrop.scenario.compile import compile_scenario, run_one, trajectory_table
 
 G0 = 9.80665
 
@@ -230,7 +229,7 @@ def test_profile_wind_equals_table_wind(tmp_path):
 def test_stiff_switch_agrees_with_explicit_and_is_cheaper():
     """A light payload far below a big canopy is stiff in pitch: the auto method must switch to the
     Rosenbrock method and land where the explicit one does."""
-    data = reference_drop(**{"parachutes.main.apparent_mass": {"model": "none"}})
+    reference_drop(**{"parachutes.main.apparent_mass": {"model": "none"}})
     out = {}
     for method in ("explicit", "auto", "rosenbrock"):
         d = reference_drop(**{"parachutes.main.apparent_mass": {"model": "none"}, "solver.method": method})

@@ -5,8 +5,14 @@ import pytest
 from scipy import signal
 
 from airdrop.errors import InputError
-from airdrop.identification import (channel_weights, fit_local, genetic_algorithm, identify,
-                                    parameter_uncertainty, refine)
+from airdrop.identify.optimisers import (
+    channel_weights,
+    fit_local,
+    genetic_algorithm,
+    identify,
+    parameter_uncertainty,
+    refine,
+)
 
 # ---------------------------------------------------------------- analytic "drop test" model
 # Inflation: F = F0 * p2 * (t / tf)^p3 on [0, tf]; unloading: K_off = 1 - (1 - p4) exp(-t / p5).

@@ -1,7 +1,7 @@
 """`airdrop identify`: measured data, staged recovery, interval coverage, the real dropsonde, bad input.
 
 Truth never comes from the identification code: synthetic drop tests are flown with
-``airdrop.model.run_batch`` at the paper's published values (Cao & Wei 2020, sec. 4.2) plus seeded
+``airdrop.scenario.compile.run_batch`` at the paper's published values (Cao & Wei 2020, sec. 4.2) plus seeded
 Gaussian noise, and the identified values are compared with those published values.
 """
 
@@ -13,15 +13,20 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import SHARED_DATA, reference_drop, run_cli
 
 from airdrop.core import layout as L
 from airdrop.errors import InputError
-from airdrop.fitting import identify_problem, make_problem, residual_batch, simulate_channels
-from airdrop.measured import read_measured, stages_from_section
-from airdrop.model import compile_scenario, run_batch
+from airdrop.identify.data import read_measured
+from airdrop.identify.options import stages_from_section
+from airdrop.identify.problem import (
+    identify_problem,
+    make_problem,
+    residual_batch,
+    simulate_channels,
+)
 from airdrop.scenario import load_scenario, validate_data
-
-from conftest import SHARED_DATA, reference_drop, run_cli
+from airdrop.scenario.compile import compile_scenario, run_batch
 
 TRUTH = {"parachutes.test.cd": 0.7616, "parachutes.test.inflation.gain": 1.191,
          "parachutes.test.inflation.exponent": 4.393, "parachutes.test.unloading.initial_ratio": 0.747,

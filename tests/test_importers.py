@@ -159,7 +159,8 @@ def test_avaps_full_descent(tmp_path):
     assert m["east_m"].iloc[-1] == pytest.approx(-10800, abs=200)
     assert m["north_m"].iloc[-1] == pytest.approx(300, abs=100)
     # README: fall speed ~19 m/s at 12 km, ~10 m/s near the sea, v*sqrt(rho) near 10.7
-    near = lambda z: -m.loc[(m["altitude_m"] - z).abs() < 200, "v_up_mps"].median()
+    def near(z):
+        return -m.loc[(m["altitude_m"] - z).abs() < 200, "v_up_mps"].median()
     assert near(12000) == pytest.approx(19, abs=2) and near(300) == pytest.approx(10, abs=1.5)
     ok = m[m["time_s"] > 30].dropna(subset=["pressure_pa", "temperature_k", "v_up_mps"])
     rho = ok["pressure_pa"] / (287.05 * ok["temperature_k"])

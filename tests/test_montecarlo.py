@@ -19,12 +19,12 @@ import pytest
 import yaml
 from pandas.testing import assert_frame_equal
 
-from airdrop import montecarlo as mc
 from airdrop.core import layout as L
-from airdrop.dispersion import parse_dispersions
 from airdrop.errors import InputError
-from airdrop.model import compile_scenario, run_one
+from airdrop.montecarlo import runner as mc
+from airdrop.montecarlo.dispersion import parse_dispersions
 from airdrop.scenario import load_scenario
+from airdrop.scenario.compile import compile_scenario, run_one
 
 SMALL = Path(__file__).parent / "data" / "mc_small.yaml"
 CLI = [sys.executable, "-m", "airdrop.cli"]

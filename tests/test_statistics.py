@@ -1,4 +1,4 @@
-"""Tests of airdrop.statistics against independent truth.
+"""Tests of airdrop.montecarlo.statistics against independent truth.
 
 Truth comes from closed forms (Rayleigh / Rice / folded-normal medians, chi-square(2)
 ellipse contents, theoretical partial correlations and variance shares) or from brute-force
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from airdrop import statistics as st
+from airdrop.montecarlo import statistics as st
 
 SQRT_2LN2 = math.sqrt(2.0 * math.log(2.0))  # 1.17741 (median of a unit Rayleigh)
 

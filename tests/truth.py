@@ -86,11 +86,6 @@ def truth_flight(*, mass=100.0, cds=20.0, z0=3000.0, v0_down=10.0, dT=0.0, wind=
     for k, t in enumerate(tf):
         s = st[:, k]
         d = np.array(deriv(t, s))
-        wn, we = wind(s[2])
-        vr = np.array([s[3] - wn, s[4] - we, s[5]])
-        rho = air(s[2], s[6])
-        drag = -0.5 * rho * np.linalg.norm(vr) * cds * vr
-        ma = added_mass_k * rho * vol
         # canopy pull on the payload = m (a - g) (Newton on the payload alone)
         force[k] = np.linalg.norm(mass * (d[3:6] - np.array([0.0, 0.0, -G0])))
     chans = {"altitude_m": st[2], "v_up_mps": st[5], "north_m": st[0], "east_m": st[1], "force_n": force}

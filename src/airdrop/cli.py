@@ -40,7 +40,7 @@ PlotsOpt = typer.Option(False, "--plots", help="Also write PNG figures.")
 
 
 def _echo_json(obj) -> None:
-    from .io import _clean_nan, _json_default
+    from .output.io import _clean_nan, _json_default
 
     typer.echo(json.dumps(_clean_nan(json.loads(json.dumps(obj, default=_json_default))), indent=2))
 
@@ -59,7 +59,7 @@ def simulate(
     qbar, angle of attack, Euler angles, mass, canopy pull force_n, stage) and summary.json
     (landing, events, max_qbar_pa, peak_force_n); --plots adds the paper's Figures 3-8 as PNG.
     """
-    from .simulation import simulate as run
+    from .simulate import simulate as run
 
     summary, flight = run(scenario, out, set_, overwrite, plots)
     land = summary["landing"]
@@ -74,13 +74,13 @@ def simulate(
 @app.command()
 def validate(scenario: Optional[Path] = ScenarioArg, set_: Optional[List[str]] = SetOpt) -> None:
     """Check a scenario (keys, types, ranges, parachute and event references, table files) without running it."""
-    from .model import compile_scenario
     from .scenario import load_scenario
+    from .scenario.compile import compile_scenario
 
     scen, base, _ = load_scenario(scenario, set_)
     comp = compile_scenario(scen, base)
     if scen.dispersions:
-        from .dispersion import parse_dispersions
+        from .montecarlo.dispersion import parse_dispersions
 
         parse_dispersions(scen, comp)
     typer.echo(f"{scenario or 'default scenario'}: valid ({len(scen.parachutes)} parachutes, {len(scen.sequence)} events, "
@@ -90,7 +90,7 @@ def validate(scenario: Optional[Path] = ScenarioArg, set_: Optional[List[str]] =
 @app.command()
 def schema(out: Optional[Path] = typer.Option(None, "--out", help="Write the JSON Schema here instead of printing it.")) -> None:
     """Print the JSON Schema of the scenario format."""
-    from .io import write_json
+    from .output.io import write_json
     from .scenario import Scenario
 
     sch = Scenario.model_json_schema()
@@ -103,8 +103,8 @@ def schema(out: Optional[Path] = typer.Option(None, "--out", help="Write the JSO
 @app.command()
 def params(scenario: Optional[Path] = ScenarioArg, set_: Optional[List[str]] = SetOpt) -> None:
     """List the dotted parameter paths of a scenario with their values (usable in --set, dispersions, --param)."""
-    from .model import compile_scenario
     from .scenario import load_scenario
+    from .scenario.compile import compile_scenario
 
     scen, base, _ = load_scenario(scenario, set_)
     comp = compile_scenario(scen, base)
@@ -164,7 +164,7 @@ def montecarlo(
         os.environ.setdefault(var, "1")  # calls run ~20x slower with BLAS threads beside the workers
     os.environ.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")  # freed table memory goes back to the OS
     from .errors import SimulationError
-    from .montecarlo import run_montecarlo
+    from .montecarlo.runner import run_montecarlo
 
     try:
         s = run_montecarlo(scenario, out, n, seed, jobs, backend, scheduler, resume, plots, set_, quiet, chunk_size,
@@ -201,7 +201,7 @@ def diagnose(
     sensor_bias, each fitted and scored on held-out data and by BIC; writes diagnosis.json, report.md
     and scenario_extended.yaml (the scenario with the accepted effects written in).
     """
-    from .diagnosis import run_diagnose
+    from .diagnose.diagnosis import run_diagnose
 
     show = (lambda msg: typer.echo(msg, err=True)) if (not quiet and sys.stderr.isatty()) else None
     res = run_diagnose(scenario, data, channel, set_, seed, out, plots, overwrite, sigma, progress=show)
@@ -240,7 +240,7 @@ def identify(
     (values, 95 % intervals, std, correlations, rmse per channel, evaluations, windows) and fit.parquet
     (time_s; per channel measured, simulated, residual); --plots adds fit and residual figures.
     """
-    from .fitting import run_identify
+    from .identify.problem import run_identify
 
     ga = {"population": population, "generations": generations, "crossover": crossover, "mutation": mutation}
     show = (lambda msg: typer.echo(msg, err=True)) if sys.stderr.isatty() else None

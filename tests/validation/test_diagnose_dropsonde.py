@@ -9,12 +9,11 @@ import math
 
 import pandas as pd
 import pytest
+from validation_flights import DATA, data_available
 
-from airdrop.diagnosis import diagnose
+from airdrop.diagnose.diagnosis import diagnose
 from airdrop.importers import run_import
 from airdrop.scenario import load_scenario, scenario_dict
-
-from validation_flights import DATA, data_available
 
 pytestmark = pytest.mark.skipif(not data_available(), reason=f"shared data not found at {DATA}")
 

@@ -10,7 +10,6 @@ physics and data quality, stated at each test; none is a margin around the curre
 from __future__ import annotations
 
 import pytest
-
 import validation_flights as V
 
 pytestmark = pytest.mark.skipif(not V.data_available(), reason=f"real data not present in {V.DATA}")

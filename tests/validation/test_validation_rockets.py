@@ -13,10 +13,10 @@ import math
 
 import numpy as np
 import pytest
+import validation_flights as V
 import yaml
 
-import validation_flights as V
-from airdrop.measured import read_measured
+from airdrop.identify.data import read_measured
 
 pytestmark = pytest.mark.skipif(not V.data_available(), reason=f"real data not present in {V.DATA}")
 ROCKETS = ("genesis", "prometheus")

@@ -3,7 +3,7 @@
 Shared by the tests in this folder and by ``benchmarks/validation_table.py`` (the README's
 validation table). Every flight is imported from the untouched files in ``../shared/data`` (see
 its README for sources, facts and licences) with ``airdrop.importers.run_import``, simulated with
-``airdrop.model`` and identified with ``airdrop.fitting``. Nothing here is tuned to the results:
+``airdrop.scenario.compile`` and identified with ``airdrop.identify.problem``. Nothing here is tuned to the results:
 the treatments below were chosen from the data's known properties before comparing.
 
 Treatments (what is compared, and why)
@@ -12,7 +12,7 @@ Common to all flights
     * **Descent rate of an altitude band** = minus the least-squares slope of altitude against
       time over the samples inside the band, computed the same way on the record and on the
       simulated trajectory (robust to the records' altitude noise; no differentiation).
-    * **Identification**: ``airdrop.fitting.make_problem`` / ``identify_problem`` (GA, then bounded
+    * **Identification**: ``airdrop.identify.problem.make_problem`` / ``identify_problem`` (GA, then bounded
       least squares) on the channel ``v_up_mps``, which is here the local least-squares slope of
       the record's *altitude* (the importers' altitude tracks; for the dropsonde this replaces
       the GPS Doppler vertical speed, whose integral falls 0.9 % short of the GPS altitude drop:
@@ -64,12 +64,18 @@ import numpy as np
 import pandas as pd
 
 from airdrop.core.atmosphere import air_vec, table_state, us76_state
-from airdrop.fitting import identify_problem, make_problem
+from airdrop.identify.data import read_measured
+from airdrop.identify.options import StageSpec
+from airdrop.identify.problem import identify_problem, make_problem
 from airdrop.importers import run_import
 from airdrop.importers.common import local_slope
-from airdrop.measured import StageSpec, read_measured
-from airdrop.model import compile_scenario, flight_summary, run_one, trajectory_table
 from airdrop.scenario import load_scenario
+from airdrop.scenario.compile import (
+    compile_scenario,
+    flight_summary,
+    run_one,
+    trajectory_table,
+)
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
 SONDE_FILE = DATA / "dropsonde_halo_2024-08-11" / "D20240811_141701.2"
@@ -192,8 +198,8 @@ def identify_robust(problem, *, seed: int = 0, ga_options: dict | None = None) -
     row by row and a row that raises counts as a failed flight (NaN residuals: worst for the GA,
     a rejected step for the least squares), which is what ``fly_sampled`` does for failed flights.
     """
-    from airdrop.fitting import parallel, residual_batch, simulate_channels
-    from airdrop.identification import identify
+    from airdrop.identify.optimisers import identify
+    from airdrop.identify.problem import parallel, residual_batch, simulate_channels
 
     base = residual_batch(problem)
     m = int(problem.mask.sum())

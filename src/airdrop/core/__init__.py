@@ -2,7 +2,7 @@
 
 Nothing in this package imports pydantic or pandas. Kernels use numba's ``error_model="numpy"``:
 a division by zero in a rejected trial step gives inf/NaN, which the integrator rejects or reports
-as a diverged flight, instead of raising out of a whole batch. The layer above (`airdrop.model`) turns a
+as a diverged flight, instead of raising out of a whole batch. The layer above (`airdrop.scenario.compile`) turns a
 validated scenario into the flat arrays these functions take; `layout` fixes where each value sits.
 
 Numba's on-disk cache is keyed on each function's own source file, so a kernel compiled against an

@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
-from .aerodynamics import apparent_mass, drag_area, payload_aero, viscosity, CS_DEPLOYED
+from .aerodynamics import CS_DEPLOYED, apparent_mass, drag_area, payload_aero, viscosity
 from .atmosphere import air
 from .wind import mean_wind, wind_ned
 

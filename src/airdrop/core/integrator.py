@@ -29,13 +29,39 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
-from .dynamics import N_AUX, A_ALPHA, A_AIRSPEED, A_FORCE, A_MACH, A_PITOT, A_QBAR, dcm, euler_to_quat, quat_to_euler, rhs
-from .sequence import (
-    EI_ARMED_BY, EI_DIRECTION, EI_KIND, ES_ARMED, ES_FIRED, ES_GPREV, ES_TSCHED, N_ES, apply_actions, arm, crossed,
-    due_event, event_block, event_function, next_break, on_fired,
-)
-from .aerodynamics import N_CS, CS_TSEP
+from .aerodynamics import CS_TSEP, N_CS
 from .atmosphere import ATM_US76, us76_fill
+from .dynamics import (
+    A_AIRSPEED,
+    A_ALPHA,
+    A_FORCE,
+    A_MACH,
+    A_PITOT,
+    A_QBAR,
+    N_AUX,
+    dcm,
+    euler_to_quat,
+    quat_to_euler,
+    rhs,
+)
+from .sequence import (
+    EI_ARMED_BY,
+    EI_DIRECTION,
+    EI_KIND,
+    ES_ARMED,
+    ES_FIRED,
+    ES_GPREV,
+    ES_TSCHED,
+    N_ES,
+    apply_actions,
+    arm,
+    crossed,
+    due_event,
+    event_block,
+    event_function,
+    next_break,
+    on_fired,
+)
 
 # Dormand-Prince coefficients
 C2, C3, C4, C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9

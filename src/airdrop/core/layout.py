@@ -1,6 +1,6 @@
 """Where each number sits in the flat parameter vector ``p`` that the compiled kernels read.
 
-The thin layer (`airdrop.model`) fills ``p`` from a scenario and keeps a map from dotted scenario
+The thin layer (`airdrop.scenario.compile`) fills ``p`` from a scenario and keeps a map from dotted scenario
 paths (``parachutes.main.cd``) to indices, so Monte Carlo and identification change a parameter by
 writing one float. Blocks: globals, then one block per parachute, then one block per event.
 """

@@ -15,7 +15,15 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
-from .aerodynamics import CS_DEPLOYED, CS_FROM, CS_T0, CS_TO, CS_TSEP, INFL_POWER, opening
+from .aerodynamics import (
+    CS_DEPLOYED,
+    CS_FROM,
+    CS_T0,
+    CS_TO,
+    CS_TSEP,
+    INFL_POWER,
+    opening,
+)
 
 EI_KIND = 0
 EI_REF = 1

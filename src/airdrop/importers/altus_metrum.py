@@ -66,7 +66,7 @@ def _read(path: Path) -> tuple[pd.DataFrame, int]:
         df = pd.read_csv(_io.StringIO(text), header=None, skiprows=1, names=names, dtype=str,
                          keep_default_na=False, skipinitialspace=True, on_bad_lines="skip",
                          engine="python")
-    except Exception as exc:
+    except Exception as exc:  # noqa: BLE001  (any parser failure becomes an input error)
         raise InputError(f"{path}: cannot read as CSV ({exc.__class__.__name__}): expected {EXPECTED}") from None
     return df, len(lines) - 1
 

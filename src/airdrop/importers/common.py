@@ -23,7 +23,7 @@ import pandas as pd
 import yaml
 
 from ..errors import InputError
-from ..io import atomic_write_text, prepare_out_dir, write_csv, write_parquet
+from ..output.io import atomic_write_text, prepare_out_dir, write_csv, write_parquet
 
 # Physical constants and unit conversions --------------------------------------------------
 G0_MPS2 = 9.80665  # standard gravity (CGPM 1901), also the ERA5 geopotential divisor
@@ -102,7 +102,7 @@ def read_csv_text(path: Path, text: str, what: str, **kwargs: Any) -> pd.DataFra
 
     try:
         return pd.read_csv(_io.StringIO(text), dtype=str, keep_default_na=False, **kwargs)
-    except Exception as exc:  # pandas raises several types for malformed files
+    except Exception as exc:  # noqa: BLE001  pandas raises several types for malformed files
         raise InputError(f"{path}: cannot read as CSV, expected {what} ({exc.__class__.__name__}: "
                          f"{str(exc)[:160]})") from None
 
@@ -117,8 +117,8 @@ def normalise_name(name: str) -> str:
     return "".join(ch for ch in str(name).lower() if ch.isalnum())
 
 
-# Geodesy: one implementation, in airdrop.geo
-from ..geo import local_tangent_plane  # noqa: E402,F401  (re-exported for the format modules)
+# Geodesy: one implementation, in airdrop.output.geo
+from ..output.geo import local_tangent_plane  # noqa: E402,F401  (re-exported for the format modules)
 
 
 def wind_components(direction_from_deg, speed_mps):

@@ -12,7 +12,7 @@ spacing, and the convention of the upper-air community.
 
 from __future__ import annotations
 
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +23,7 @@ from . import common as c
 
 EXPECTED = "an ERA5 pressure-level netCDF3 file (variables z, t, u, v on time, level, latitude, longitude)"
 MAX_BRACKET_H = 1.0 + 1e-6  # ERA5 is hourly: refuse to interpolate across a hole in the file
-EPOCH = datetime(1900, 1, 1, tzinfo=timezone.utc)
+EPOCH = datetime(1900, 1, 1, tzinfo=UTC)
 
 
 def _time_hours(time: str) -> tuple[float, datetime]:
@@ -32,8 +32,8 @@ def _time_hours(time: str) -> tuple[float, datetime]:
     except (ValueError, AttributeError):
         raise InputError(f"--time {time!r}: not an ISO 8601 date-time (e.g. 2023-10-12T13:00:00Z)") from None
     if dt.tzinfo is None:
-        dt = dt.replace(tzinfo=timezone.utc)  # ERA5 times are UTC
-    dt = dt.astimezone(timezone.utc)
+        dt = dt.replace(tzinfo=UTC)  # ERA5 times are UTC
+    dt = dt.astimezone(UTC)
     return (dt - EPOCH).total_seconds() / 3600.0, dt
 
 
@@ -53,7 +53,7 @@ def _read(path: Path) -> dict:
         raise InputError(f"{path}: {what}: expected {EXPECTED} (convert netCDF4 with `nccopy -k classic`)")
     try:
         f = netcdf_file(path, "r", mmap=False)
-    except Exception as exc:  # truncated or corrupt header
+    except Exception as exc:  # noqa: BLE001  truncated or corrupt header
         raise InputError(f"{path}: unreadable netCDF3 ({exc.__class__.__name__}: {str(exc)[:120]}): "
                          f"expected {EXPECTED}") from None
     try:

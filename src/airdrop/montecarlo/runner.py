@@ -1,10 +1,10 @@
 """The ``montecarlo`` job: landing dispersion of a scenario under its ``dispersions:``.
 
-Samples are flown in chunks, each chunk in one compiled call (:func:`airdrop.model.run_batch`),
+Samples are flown in chunks, each chunk in one compiled call (:func:`airdrop.scenario.compile.run_batch`),
 fanned out with joblib (``loky`` locally, or ``dask`` on a ``distributed`` cluster). Every chunk is
 written atomically to ``OUT/chunks/`` as soon as it finishes, next to ``OUT/manifest.json``, so a
 killed run keeps its finished chunks and ``resume=True`` completes it. Sample ``i`` depends only on
-``(seed, i)`` (see :mod:`airdrop.dispersion`), so the final ``samples.parquet`` does not depend on
+``(seed, i)`` (see :mod:`airdrop.montecarlo.dispersion`), so the final ``samples.parquet`` does not depend on
 the number of jobs, the backend, the chunk size or ``n``. Then ``summary.json`` (CEP estimates,
 per-axis statistics and normality, ellipses, angle of attack at ejection, sensitivity) and
 ``report.md`` (our figures beside Cao & Wei's) are written, and with ``plots=True`` the PNG figures.
@@ -23,13 +23,18 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .core import layout as L
+from .. import __version__
+from ..core import layout as L
+from ..errors import InputError, SimulationError
+from ..output.io import (
+    atomic_write_bytes,
+    atomic_write_text,
+    prepare_out_dir,
+    write_json,
+)
+from ..scenario import load_scenario, scenario_dict
+from ..scenario.compile import Compiled, compile_scenario, run_batch, run_one
 from .dispersion import DispersionPlan, gust_seeds, parse_dispersions
-from .errors import InputError, SimulationError
-from .io import atomic_write_bytes, atomic_write_text, prepare_out_dir, write_json
-from .model import Compiled, compile_scenario, run_batch, run_one
-from .scenario import load_scenario, scenario_dict
 
 PRODUCTS = ["samples.parquet", "summary.json", "report.md"]
 PLOT_FILES = ["landing_scatter.png", "probplot_north.png", "probplot_east.png", "miss_distance.png",
@@ -214,7 +219,7 @@ def code_hash() -> str:
     run must fly its remaining chunks with the code that flew the finished ones."""
     root = Path(__file__).parent
     h = hashlib.sha256()
-    for f in [*sorted((root / "core").glob("*.py")), root / "model.py", root / "dispersion.py"]:
+    for f in [*sorted((root.parent / "core").glob("*.py")), root.parent / "scenario" / "compile.py", root / "dispersion.py"]:
         h.update(f.name.encode() + f.read_bytes())
     return h.hexdigest()
 
@@ -306,7 +311,13 @@ class _Progress:
         self.bar = None
         if enabled:
             from rich.console import Console
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeRemainingColumn,
+            )
 
             self.bar = Progress(TextColumn("montecarlo"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
                                 console=Console(stderr=True), transient=True)
@@ -443,7 +454,7 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
     write_json(out / "summary.json", summary)
     atomic_write_text(out / "report.md", report(summary))
     if plots:
-        from .plots import montecarlo_plots
+        from ..output.plots import montecarlo_plots
 
         summary["plots"] = [p.name for p in montecarlo_plots(df, summary, out)]
         write_json(out / "summary.json", summary)
@@ -488,7 +499,6 @@ def _release_arrow_memory() -> None:
 def read_samples(out: Path, job: MonteCarloJob, eject: str | None):
     """The columns of samples.parquet that the summary and the plots use (keeps memory small)."""
     import pandas as pd
-
     import pyarrow.parquet as pq
 
     cols = ["sample", "status", "error", *job.plan.paths, "landing_north_m", "landing_east_m", "miss_distance_m",

@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 from scipy import optimize, signal, stats
 
-from .errors import InputError
+from ..errors import InputError
 
 MAD_TO_SIGMA = 1.482602218505602  # 1 / Phi^-1(3/4): MAD -> sigma for Gaussian data
 BatchFn = Callable[[np.ndarray], np.ndarray]

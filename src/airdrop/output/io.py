@@ -13,7 +13,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from .errors import InputError
+from ..errors import InputError
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
@@ -119,5 +119,5 @@ def read_table(path: str | os.PathLike):
         if path.suffix.lower() in (".parquet", ".pq"):
             return pd.read_parquet(path)
         return pd.read_csv(path, comment="#")
-    except Exception as exc:  # pandas raises many types for bad files
+    except Exception as exc:  # noqa: BLE001  pandas raises many types for bad files
         raise InputError(f"{path}: cannot read as a table ({exc.__class__.__name__}: {str(exc)[:200]})") from None

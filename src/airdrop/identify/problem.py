@@ -4,10 +4,10 @@ A :class:`Problem` binds a compiled scenario to measured data: the data times in
 the measured channels (trajectory columns such as ``v_up_mps`` or ``force_n``), the dotted
 scenario paths to identify with their search boxes, and optional sensor-model parameters handled by
 a ``post`` hook. :func:`simulate_channels` flies a whole batch of candidate parameter rows in one
-compiled :func:`~airdrop.model.run_batch` call (split across worker processes when a
+compiled :func:`~airdrop.scenario.compile.run_batch` call (split across worker processes when a
 :func:`parallel` pool is open) and samples every flight exactly at the data times.
 :func:`identify_problem` runs the genetic algorithm and least-squares pipeline of
-:func:`airdrop.identification.identify` on it; :func:`identify_stages` chains stages as Cao & Wei
+:func:`airdrop.identify.optimisers.identify` on it; :func:`identify_stages` chains stages as Cao & Wei
 (2020, sec. 4.2) do: each later stage flies with the earlier stages' identified values.
 """
 
@@ -25,11 +25,12 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 
-from .core import layout as L
-from .errors import InputError
-from .identification import identify
-from .measured import CHANNELS, StageSpec, check_bounds, data_channels
-from .model import Compiled, parameter_slot, run_batch
+from ..core import layout as L
+from ..errors import InputError
+from ..scenario.compile import Compiled, parameter_slot, run_batch
+from .data import CHANNELS, data_channels
+from .optimisers import identify
+from .options import StageSpec, check_bounds
 
 PAPER_GA = {"population": 100, "generations": 100, "crossover": 0.7, "mutation": 0.001}
 """Genetic-algorithm settings of Cao & Wei (2020, sec. 4.2)."""
@@ -127,9 +128,9 @@ def make_problem(comp: Compiled, data: pd.DataFrame, params: list[tuple[str, flo
     Parameters
     ----------
     comp : Compiled
-        From :func:`~airdrop.model.compile_scenario`; not modified.
+        From :func:`~airdrop.scenario.compile.compile_scenario`; not modified.
     data : pandas.DataFrame
-        From :func:`~airdrop.measured.read_measured` (``time_s`` increasing, channels in SI units).
+        From :func:`~airdrop.identify.data.read_measured` (``time_s`` increasing, channels in SI units).
     params : list of (path, lo, hi)
         Numeric scenario paths (``airdrop params`` lists them) and their search boxes.
     channels : list of str
@@ -537,10 +538,11 @@ def run_identify(scenario_path, data_path, params: list[str] | None, channels: l
     With ``params`` one stage is built from ``params``/``channels``/``window``; without, the
     stages come from the scenario's ``identification:`` section (which may also name the data).
     """
-    from .io import prepare_out_dir, write_json, write_parquet
-    from .measured import parse_param, parse_sigma, parse_window, read_measured, stages_from_section
-    from .model import compile_scenario
-    from .scenario import load_scenario
+    from ..output.io import prepare_out_dir, write_json, write_parquet
+    from ..scenario import load_scenario
+    from ..scenario.compile import compile_scenario
+    from .data import read_measured
+    from .options import parse_param, parse_sigma, parse_window, stages_from_section
 
     scen, base, _ = load_scenario(scenario_path, overrides)
     settings: dict = {}
@@ -579,7 +581,7 @@ def run_identify(scenario_path, data_path, params: list[str] | None, channels: l
                "stages": results, "elapsed_s": round(time.perf_counter() - t0, 3)}
     write_parquet(out / "fit.parquet", fit)
     if plots:
-        from .plots import identification_plots
+        from ..output.plots import identification_plots
 
         summary["plots"] = [q.name for q in identification_plots(fit, summary, out)]
     summary["outputs"] = {"identified": "identified.json", "fit": "fit.parquet"}

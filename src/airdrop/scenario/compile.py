@@ -14,15 +14,23 @@ from pathlib import Path
 
 import numpy as np
 
-from .core import layout as L
-from .core.aerodynamics import AM_CANOPY, AM_FIXED, AM_NONE, INFL_INSTANT, INFL_POWER
-from .core.atmosphere import table_state, us76_state
-from .core.integrator import fly, fly_batch
-from .core.sequence import EI_ARMED_BY, EI_DIRECTION, EI_KIND, EI_REF
-from .core.wind import W_CONSTANT, W_LOG, W_NONE, W_POWER, W_PROFILE, W_TABLE, dryden_gusts
-from .errors import InputError
-from .io import read_table
-from .scenario import Scenario
+from ..core import layout as L
+from ..core.aerodynamics import AM_CANOPY, AM_FIXED, AM_NONE, INFL_INSTANT, INFL_POWER
+from ..core.atmosphere import table_state, us76_state
+from ..core.integrator import fly, fly_batch
+from ..core.sequence import EI_ARMED_BY, EI_DIRECTION, EI_KIND, EI_REF
+from ..core.wind import (
+    W_CONSTANT,
+    W_LOG,
+    W_NONE,
+    W_POWER,
+    W_PROFILE,
+    W_TABLE,
+    dryden_gusts,
+)
+from ..errors import InputError
+from ..output.io import read_table
+from .schema import Scenario
 
 WIND_CODES = {"none": W_NONE, "constant": W_CONSTANT, "table": W_TABLE, "power_law": W_POWER, "log": W_LOG,
               "profile": W_PROFILE}
@@ -386,7 +394,7 @@ def flight_summary(comp: Compiled, flight: Flight) -> dict:
         landing = {"time_s": s[L.S_LAND_TIME], "north_m": s[L.S_LAND_NORTH], "east_m": s[L.S_LAND_EAST],
                    "speed_mps": s[L.S_LAND_SPEED], "v_up_mps": s[L.S_LAND_VUP]}
         if rel.latitude_deg is not None and rel.longitude_deg is not None:
-            from .geo import ltp_to_geodetic
+            from ..output.geo import ltp_to_geodetic
 
             lat, lon = ltp_to_geodetic(s[L.S_LAND_NORTH], s[L.S_LAND_EAST], rel.latitude_deg, rel.longitude_deg,
                                        comp.scenario.environment.ground_altitude_m)

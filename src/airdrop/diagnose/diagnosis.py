@@ -3,8 +3,8 @@
 1. Baseline: the scenario as given is flown at the data times; each channel's residual is
    described (RMSE and bias; by stage, altitude band and time; Ljung-Box test for structure,
    Spearman trends against altitude, dynamic pressure and time).
-2. Candidates (:mod:`airdrop.effects`): each physical effect is switched on and its few
-   parameters fitted by bounded least squares (:func:`airdrop.identification.refine`) with the
+2. Candidates (:mod:`airdrop.diagnose.effects`): each physical effect is switched on and its few
+   parameters fitted by bounded least squares (:func:`airdrop.identify.optimisers.refine`) with the
    effects already accepted held at their values; the chosen one is then refitted jointly with them.
 3. Scoring: the Bayesian information criterion with the noise known per channel,
    BIC = chi^2 + k ln n (Schwarz 1978), and the RMSE on held-out data: the record is cut into 8
@@ -25,18 +25,18 @@ import copy
 import dataclasses
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
-import os
 
-from .core import layout as L
+from ..core import layout as L
+from ..errors import InputError
+from ..identify.optimisers import parameter_uncertainty, refine
+from ..identify.problem import fly_sampled
+from ..scenario import scenario_dict, set_path, validate_data
+from ..scenario.compile import compile_scenario
 from .effects import Candidate, apply_sensors, catalogue, sensors_from_scenario
-from .errors import InputError
-from .fitting import fly_sampled
-from .identification import parameter_uncertainty, refine
-from .model import compile_scenario
-from .scenario import scenario_dict, set_path, validate_data
 
 N_BLOCKS = 8
 BIC_MIN_DROP = 10.0
@@ -174,7 +174,7 @@ class Fitter:
 
 def _stage_and_state(comp, times):
     """Stage names, altitude and qbar of the nominal flight at the data times, and its event times."""
-    from .model import run_batch
+    from ..scenario.compile import run_batch
 
     _, ev, trajs, rows = run_batch(comp, comp.p[None], t_out=times, event_rows=False)
     tr = trajs[0, :times.size].copy()
@@ -490,9 +490,10 @@ def run_diagnose(scenario_path, data_path, channels, overrides, seed, out, plots
     """The ``diagnose`` job: read, diagnose, write diagnosis.json, scenario_extended.yaml, report.md."""
     import yaml
 
-    from .io import atomic_write_text, prepare_out_dir, write_json
-    from .measured import data_channels, parse_sigma, read_measured
-    from .scenario import load_scenario
+    from ..identify.data import data_channels, read_measured
+    from ..identify.options import parse_sigma
+    from ..output.io import atomic_write_text, prepare_out_dir, write_json
+    from ..scenario import load_scenario
 
     scen, base, _ = load_scenario(scenario_path, overrides)
     data = read_measured(data_path)
@@ -513,7 +514,7 @@ def run_diagnose(scenario_path, data_path, channels, overrides, seed, out, plots
     ext_yaml = "# scenario extended by `airdrop diagnose`: the accepted effects are written in\n" + yaml.safe_dump(ext, sort_keys=False)
     atomic_write_text(out / "scenario_extended.yaml", ext_yaml)
     if plots:
-        from .plots import diagnosis_plots
+        from ..output.plots import diagnosis_plots
 
         res["plots"] = [p.name for p in diagnosis_plots(frames, chans, out)]
     atomic_write_text(out / "report.md", text)

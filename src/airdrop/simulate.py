@@ -4,9 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .io import prepare_out_dir, write_json, write_parquet
-from .model import Flight, compile_scenario, flight_summary, run_one, trajectory_table
+from .output.io import prepare_out_dir, write_json, write_parquet
 from .scenario import load_scenario
+from .scenario.compile import (
+    Flight,
+    compile_scenario,
+    flight_summary,
+    run_one,
+    trajectory_table,
+)
 
 PRODUCTS = ["trajectory.parquet", "summary.json"]
 
@@ -26,7 +32,7 @@ def simulate(scenario_path: str | Path | None, out: str | Path, overrides: list[
     df = trajectory_table(comp, flight)
     write_parquet(out / "trajectory.parquet", df)
     if plots:
-        from .plots import trajectory_plots
+        from .output.plots import trajectory_plots
 
         summary["plots"] = [str(p.name) for p in trajectory_plots(df, summary, out)]
     summary["outputs"] = {"trajectory": "trajectory.parquet", "summary": "summary.json"}

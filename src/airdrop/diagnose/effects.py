@@ -22,7 +22,7 @@ from typing import Callable
 
 import numpy as np
 
-from .scenario import set_path
+from ..scenario import set_path
 
 EFFECTS = ("wind", "atmosphere", "drag_coefficient", "drag_law", "apparent_mass", "inflation", "mass",
            "sensor_lag", "sensor_bias")
@@ -116,7 +116,7 @@ def _setter(changes: dict) -> Callable[[dict], None]:
 
 def _current_wind(raw: dict, altitudes: list[float], comp) -> tuple[list[float], list[float]]:
     """East/north components of the scenario's mean wind at the given altitudes (start values)."""
-    from .core.wind import mean_wind
+    from ..core.wind import mean_wind
 
     east, north = [], []
     for z in altitudes:

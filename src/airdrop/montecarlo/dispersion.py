@@ -40,8 +40,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import special
 
-from .errors import InputError
-from .model import Compiled, parameter_slot
+from ..errors import InputError
+from ..scenario.compile import Compiled, parameter_slot
 
 KINDS = ("normal", "truncated_normal", "uniform", "lognormal")
 GUST_STREAM = 1  # third SeedSequence word of the turbulence seed stream
@@ -362,7 +362,7 @@ def parse_dispersions(scen, comp: Compiled) -> DispersionPlan:
     ----------
     scen : airdrop.scenario.Scenario
         The validated scenario (``scen.dispersions``, ``scen.correlations`` are raw mappings).
-    comp : airdrop.model.Compiled
+    comp : airdrop.scenario.compile.Compiled
         The compiled scenario: nominal values and dotted-path slots.
 
     Returns

@@ -1,0 +1,2 @@
+"""The ``montecarlo`` command: dispersions (`dispersion`), the chunked parallel runner (`runner`) and
+the landing statistics (`statistics`)."""

@@ -1,0 +1,1 @@
+"""Output layer: atomic writers and table readers (`io`), figures (`plots`), geodesy (`geo`)."""

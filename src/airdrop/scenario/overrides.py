@@ -1,0 +1,86 @@
+"""Dotted scenario paths: ``--set PATH=VALUE`` parsing and lookups (list items by name or index)."""
+
+from __future__ import annotations
+
+import difflib
+import math
+from typing import Any
+
+import yaml
+
+from ..errors import InputError
+
+
+def _parse_value(text: str):
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def _index_for(node: list, key: str, path: str):
+    names = [item.get("name") for item in node if isinstance(item, dict)]
+    if key in names:
+        return names.index(key)
+    if key.lstrip("-").isdigit() and -len(node) <= int(key) < len(node):
+        return int(key)
+    hint = difflib.get_close_matches(key, [n for n in names if n], n=1)
+    raise InputError(f"--set {path}: no item '{key}'" + (f"; did you mean '{hint[0]}'?" if hint else "")
+                     + (f" (items: {', '.join(str(n) for n in names)})" if any(names) else f" (0..{len(node) - 1})"))
+
+
+def set_path(data: dict, path: str, value: Any, create: bool = True) -> None:
+    """Set ``value`` at dotted ``path`` in the raw scenario mapping (list items by name or index)."""
+    parts = path.split(".")
+    if not path or any(p == "" for p in parts):
+        raise InputError(f"--set {path!r}: a dotted path like parachutes.main.cd is needed")
+    node: Any = data
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        if isinstance(node, list):
+            idx = _index_for(node, part, path)
+            if last:
+                node[idx] = value
+                return
+            node = node[idx]
+        elif isinstance(node, dict):
+            if last:
+                node[part] = value
+                return
+            if part not in node:
+                if not create:
+                    raise InputError(f"--set {path}: '{part}' is not in the scenario")
+                node[part] = {}
+            node = node[part]
+        else:
+            raise InputError(f"--set {path}: '{'.'.join(parts[:i])}' is a value, not a section")
+
+
+def get_path(data: dict, path: str):
+    """Value at dotted ``path`` in a scenario mapping; InputError naming the path if absent."""
+    node: Any = data
+    for part in path.split("."):
+        if isinstance(node, list):
+            node = node[_index_for(node, part, path)]
+        elif isinstance(node, dict) and part in node:
+            node = node[part]
+        else:
+            keys = list(node) if isinstance(node, dict) else []
+            hint = difflib.get_close_matches(part, keys, n=1)
+            raise InputError(f"{path}: '{part}' is not in the scenario" + (f"; did you mean '{hint[0]}'?" if hint else ""))
+    return node
+
+
+def parse_overrides(items: list[str] | None) -> list[tuple[str, Any]]:
+    out = []
+    for item in items or []:
+        if "=" not in item:
+            raise InputError(f"--set {item!r}: expected PATH=VALUE, e.g. parachutes.main.cd=0.7")
+        path, text = item.split("=", 1)
+        out.append((path.strip(), _parse_value(text.strip())))
+    return out
+
+
+
+def is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v))
