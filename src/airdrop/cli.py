@@ -253,6 +253,83 @@ def identify(
                f"(identified.json, fit.parquet{', *.png' if plots else ''})")
 
 
+def _pair(text: Optional[str], option: str, what: str) -> Optional[tuple]:
+    """Parse 'A,B' into two finite floats, or exit 2 naming the option."""
+    import math
+
+    from .errors import InputError
+
+    if text is None:
+        return None
+    parts = text.split(",")
+    try:
+        vals = tuple(float(v) for v in parts)
+    except ValueError:
+        vals = ()
+    if len(vals) != 2 or not all(math.isfinite(v) for v in vals):
+        raise InputError(f"{option} {text!r}: expected {what}")
+    return vals
+
+
+@app.command()
+def plan(
+    scenario: Optional[Path] = ScenarioArg,
+    target: Optional[str] = typer.Option(None, "--target", help="Target LAT,LON in degrees (WGS-84)."),
+    target_ne: Optional[str] = typer.Option(None, "--target-ne", help="Target NORTH,EAST in m from the scenario's release "
+                                            "position (use --target-ne=-2000,0 for negative values)."),
+    zone: Optional[Path] = typer.Option(None, "--zone", help="Drop zone: GeoJSON Polygon/MultiPolygon (lon, lat)."),
+    radius: Optional[float] = typer.Option(None, "--radius", help="Drop zone: circle of this radius around the target, m."),
+    n: int = typer.Option(1000, "-n", "--samples", help="Monte Carlo samples per landing cloud."),
+    seed: int = typer.Option(0, "--seed", help="Run seed; sample i depends on (seed, i) only."),
+    out: Path = OutOpt,
+    plots: bool = PlotsOpt,
+    p_min: float = typer.Option(0.9, "--p-min", help="Probability that defines the release window."),
+    wind_error: float = typer.Option(0.0, "--wind-error-mps", help="Forecast wind error: sigma of each horizontal "
+                                     "component of a wind vector constant over the descent, m/s."),
+    jobs: int = typer.Option(1, "--jobs", "-j", help="Local workers (-1: all cores)."),
+    centre: str = typer.Option("mean", "--centre", help="Landing centre put on the target: mean or median."),
+    grid: int = typer.Option(100, "--grid", help="Points per side of the probability grid of the window."),
+    tol_m: float = typer.Option(10.0, "--tol-m", help="Iterative route: stop when the centre lands this close to the target, m."),
+    max_iter: int = typer.Option(10, "--max-iter", help="Iterative route: most re-flights."),
+    weather_grid: Optional[Path] = typer.Option(None, "--weather-grid", help="Gridded weather (ERA5 pressure levels) "
+                                                "that varies in space: takes the iterative route."),
+    weather_time: Optional[str] = typer.Option(None, "--weather-time", help="UTC time of the drop in --weather-grid (ISO 8601)."),
+    set_: Optional[List[str]] = SetOpt,
+    overwrite: bool = OverwriteOpt,
+) -> None:
+    """Plan a drop: the release point that puts the landing centre on the target, the probability of
+    landing in the zone (Wilson 95 % interval, with and without the wind error) and the release window.
+
+    Release heading, speed and altitude come from the scenario (and --set). Writes plan.json,
+    plan.geojson (with a geodetic reference), report.md and, with --plots, plan.png.
+    """
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    from .errors import SimulationError
+    from .plan.job import PlanOptions, run_plan
+
+    opts = PlanOptions(out=out, scenario=scenario, overrides=set_, target_latlon=_pair(target, "--target", "LAT,LON in degrees"),
+                       target_ne=_pair(target_ne, "--target-ne", "NORTH,EAST in metres"), zone_path=zone, radius_m=radius,
+                       n=n, seed=seed, p_min=p_min, wind_error_mps=wind_error, jobs=jobs, centre=centre, cells=grid,
+                       tol_m=tol_m, max_iter=max_iter, weather_grid=weather_grid, weather_time=weather_time, plots=plots,
+                       overwrite=overwrite)
+    try:
+        res = run_plan(opts)
+    except SimulationError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        sys.exit(1)
+    rp, p, po, w = res["release_point"], res["probability"], res["probability_without_wind_error"], res["window"]
+    where = f" ({rp['latitude_deg']:.6f}, {rp['longitude_deg']:.6f})" if rp["latitude_deg"] is not None else ""
+    typer.echo(f"release at north {rp['north_m']:.1f} m, east {rp['east_m']:.1f} m{where} ({res['route']['name']} route); "
+               f"P(zone) {100 * p['p']:.1f} % [{100 * p['ci95'][0]:.1f}, {100 * p['ci95'][1]:.1f}], without wind error "
+               f"{100 * po['p']:.1f} %; window P >= {w['p_min']:g}: {w['area_m2'] / 1e6:.3f} km2")
+    typer.echo(f"results in {out}/ ({', '.join(res['outputs'])})")
+    if res["route"]["name"] == "iterative" and not res["route"]["converged"]:
+        typer.echo(f"error: the iteration did not converge to --tol-m {tol_m:g} m (miss {res['route']['miss_m']:.1f} m "
+                   f"after {res['route']['flights']} flights); results are for the last candidate", err=True)
+        sys.exit(1)
+
+
 def main() -> None:
     """Console entry point with the exit-code contract."""
     from .errors import InputError
