@@ -58,10 +58,16 @@ def wind_at(comp, altitude_m: float) -> dict:
 
 
 def _cep(ctx: Context, centre) -> dict:
+    import warnings
+
+    from scipy.integrate import IntegrationWarning
+
     from ..montecarlo import statistics as st
 
-    c = st.cep_estimates(ctx.cloud.north_m - centre[0], ctx.cloud.east_m - centre[1], rng_seed=ctx.options.seed,
-                         n_boot=1000)
+    with warnings.catch_warnings():  # the exact bivariate-normal CEP's quadrature warns on near-degenerate clouds
+        warnings.simplefilter("ignore", IntegrationWarning)
+        c = st.cep_estimates(ctx.cloud.north_m - centre[0], ctx.cloud.east_m - centre[1], rng_seed=ctx.options.seed,
+                             n_boot=1000)
     return {"cep_m": c["empirical_m"], "cep_ci95_m": c["empirical_ci95_m"], "about": f"the {ctx.options.centre} landing point",
             "std_north_m": c["std_north_m"], "std_east_m": c["std_east_m"], "corr_north_east": c["corr_north_east"]}
 
