@@ -189,6 +189,14 @@ def test_translated_target_moves_the_whole_plan(tmp_path):
     assert b["probability"] == a["probability"]
 
 
+def test_plan_does_not_depend_on_the_number_of_jobs(tmp_path):
+    scen = point_mass(tmp_path)
+    kw = dict(target_ne=(100.0, 100.0), radius_m=30.0, n=60, seed=8, wind_error_mps=0.8, p_min=0.7)
+    one, two = plan(tmp_path, scen, "j1", jobs=1, **kw), plan(tmp_path, scen, "j2", jobs=2, **kw)
+    for key in ("release_point", "landing_centre", "probability", "probability_without_wind_error", "window"):
+        assert one[key] == two[key]
+
+
 # ----------------------------------------------------------------------------- iterative route
 LAT0, LON0 = 50.0, 10.0
 LEVELS = np.array([1000.0, 925.0, 850.0, 700.0])
@@ -274,6 +282,19 @@ def test_iterative_route_converges_on_a_varying_field(tmp_path):
     miss = math.hypot(tr["release_point"]["north_m"] - last["release_north_m"],
                       tr["release_point"]["east_m"] - last["release_east_m"])
     assert miss <= tol + 0.5
+
+
+def test_iterative_route_refuses_a_dispersion_the_grid_replaces_before_writing(tmp_path):
+    nc = era5_file(tmp_path / "uniform.nc", WHEN, lambda lon: np.full(lon.shape, 6.0))
+    scen = _grid_scenario(tmp_path)
+    r = run_cli("plan", scen, "--target-ne", "0,500", "--radius", "100", "-n", 5, "--weather-grid", nc,
+                "--weather-time", WHEN.isoformat(), "--out", tmp_path / "o",
+                "--set", "dispersions.environment.wind.speed_mps={normal: {sigma: 1}}")
+    assert r.returncode == 2 and "environment.wind.speed_mps" in r.stderr and "--weather-grid" in r.stderr
+    assert not (tmp_path / "o").exists()
+    late = run_cli("plan", scen, "--target-ne", "0,500", "--radius", "100", "-n", 5, "--weather-grid", nc,
+                   "--weather-time", "2024-06-01T12:00", "--out", tmp_path / "o")
+    assert late.returncode == 2 and "--weather-time" in late.stderr and not (tmp_path / "o").exists()
 
 
 # ----------------------------------------------------------------------------- CLI

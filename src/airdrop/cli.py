@@ -276,7 +276,7 @@ def plan(
     scenario: Optional[Path] = ScenarioArg,
     target: Optional[str] = typer.Option(None, "--target", help="Target LAT,LON in degrees (WGS-84)."),
     target_ne: Optional[str] = typer.Option(None, "--target-ne", help="Target NORTH,EAST in m from the scenario's release "
-                                            "position (use --target-ne=-2000,0 for negative values)."),
+                                            "position, e.g. --target-ne 2000,0."),
     zone: Optional[Path] = typer.Option(None, "--zone", help="Drop zone: GeoJSON Polygon/MultiPolygon (lon, lat)."),
     radius: Optional[float] = typer.Option(None, "--radius", help="Drop zone: circle of this radius around the target, m."),
     n: int = typer.Option(1000, "-n", "--samples", help="Monte Carlo samples per landing cloud."),

@@ -153,13 +153,27 @@ def _translation(o, comp, full, target) -> dict:
                    "landing moves with the release point and one landing cloud serves every release point"}
 
 
-def _iterative(o, raw, base, frame, target) -> dict:
-    from .weather import ProfileScenarios, WeatherGrid, iterate
+def _profile_scenarios(o, raw, base, frame, target):
+    """The compiler of scenarios with the grid's profile, checked at the target before anything is
+    flown (a bad file, time, position or dispersion fails here, before the output folder is touched)."""
+    from .weather import ProfileScenarios, WeatherGrid
 
     if not frame.geodetic:
         raise InputError(f"--weather-grid {o.weather_grid}: a gridded field needs a geodetic position: give --target "
                          "LAT,LON or release.latitude_deg/longitude_deg in the scenario")
     at = ProfileScenarios(WeatherGrid(Path(o.weather_grid), str(o.weather_time)), raw, base)
+    try:
+        scen, comp, _, _ = at.compiled_at(*frame.to_latlon(target[0], target[1]))
+        _dispersion_plans(scen, comp, "iterative")
+    except BaseException:
+        at.close()
+        raise
+    return at
+
+
+def _iterative(o, at, frame, target) -> dict:
+    from .weather import iterate
+
     state: dict = {}
     try:
         def fly_at(r):
@@ -209,10 +223,16 @@ def run_plan(o: PlanOptions) -> dict:
     frame = make_frame(scen, o.target_latlon)
     target = _target(o, frame)
     zone = _zone(o, frame, target)
-    out = prepare_out_dir(o.out, PRODUCTS, o.overwrite)
+    at = _profile_scenarios(o, copy.deepcopy(raw), base, frame, target) if route == "iterative" else None
+    try:
+        out = prepare_out_dir(o.out, PRODUCTS, o.overwrite)
+    except BaseException:
+        if at is not None:
+            at.close()
+        raise
     for name in PRODUCTS:  # an --overwrite run must not leave an older run's figure or GeoJSON behind
         (out / name).unlink(missing_ok=True)
-    res = _translation(o, comp, full, target) if route == "translation" else _iterative(o, copy.deepcopy(raw), base, frame, target)
+    res = _translation(o, comp, full, target) if at is None else _iterative(o, at, frame, target)
     t_fly = time.perf_counter() - t0
     cloud, r = res["cloud"], np.asarray(res["release_ne"], float)
     dn, de = cloud.north_m, cloud.east_m
@@ -225,6 +245,7 @@ def run_plan(o: PlanOptions) -> dict:
         _require_landings(cloud_nw, "landing cloud without the wind error")
     p_without = probability(zone, r, cloud_nw.north_m, cloud_nw.east_m) if cloud_nw is not None else p_with
     t1 = time.perf_counter()
+    t_without = t1 - t0 - t_fly
     grid = probability_grid(zone, dn, de, o.p_min, r, o.cells)
     polys = window_polygons(grid, o.p_min)
     heading = float(res["comp"].scenario.release.heading_deg)
@@ -236,6 +257,8 @@ def run_plan(o: PlanOptions) -> dict:
                          release=r, cloud=cloud, cloud_without=cloud_nw, route=route, route_result=res,
                          p_with=p_with, p_without=p_without, wind_paths=wind_paths, grid=grid, polygons=polys,
                          area_m2=polygons_area_m2(polys), slip=slip, span=span_along_across(polys, heading))
+    t2 = time.perf_counter()
     result = report.write_all(ctx, out)
-    result["_run"] = {"wall_s": time.perf_counter() - t0, "flying_s": t_fly, "window_s": t_window}
+    result["_run"] = {"wall_s": time.perf_counter() - t0, "flying_s": t_fly, "flying_without_wind_error_s": t_without,
+                      "window_s": t_window, "outputs_s": time.perf_counter() - t2}
     return result

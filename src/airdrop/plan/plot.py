@@ -24,19 +24,24 @@ def plan_figure(ctx, plan: dict, path: Path) -> Path:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(7.5, 6.5))
+    fig = Figure(figsize=(8.5, 7.0))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     g = ctx.grid
     mesh = ax.pcolormesh(g["east_m"], g["north_m"], g["p"], cmap="Greens", vmin=0.0, vmax=1.0, shading="nearest",
                          alpha=0.55, rasterized=True)
-    fig.colorbar(mesh, ax=ax, shrink=0.8, label="P(landing in the zone) for a release here")
+    fig.colorbar(mesh, ax=ax, orientation="horizontal", fraction=0.04, pad=0.1,
+                 label="P(landing in the zone) for a release at this point")
     r, t = ctx.release, ctx.target
     ln, le = r[0] + ctx.cloud.north_m, r[1] + ctx.cloud.east_m
     ax.scatter(le, ln, s=3, color="tab:blue", alpha=0.35, lw=0, label=f"landings ({ctx.cloud.n_ok})")
     for k, rings in enumerate(ctx.zone.rings()):
         for j, ring in enumerate(rings):
             _ring_line(ax, ring, color="tab:red", lw=1.6, label="drop zone" if k == j == 0 else None)
+    c_off = np.array(ctx.cloud.centre(ctx.options.centre))
+    for k, rings in enumerate(ctx.zone.translated(-c_off[0], -c_off[1]).rings()):  # the zone seen from the release
+        for j, ring in enumerate(rings):
+            _ring_line(ax, ring, color="tab:red", lw=0.8, ls=":", label="drop zone moved back by the drift" if k == j == 0 else None)
     for k, rings in enumerate(ctx.polygons):
         for j, ring in enumerate(rings):
             _ring_line(ax, ring, color="darkgreen", lw=2.0, ls="--",
@@ -53,15 +58,16 @@ def plan_figure(ctx, plan: dict, path: Path) -> Path:
     L = 0.15 * span
     ax.annotate("", xy=(r[1] + L * math.sin(h), r[0] + L * math.cos(h)), xytext=(r[1], r[0]),
                 arrowprops={"arrowstyle": "-|>", "color": "darkorange", "lw": 2})
-    ax.text(r[1] + 1.08 * L * math.sin(h), r[0] + 1.08 * L * math.cos(h), "heading", color="darkorange", fontsize=8)
-    for key, colour, yfrac in (("at_release", "tab:purple", 0.92), ("near_ground", "tab:gray", 0.84)):
+    ax.text(r[1] + L * math.sin(h) + 0.02 * span, r[0] + L * math.cos(h), "heading", color="darkorange", fontsize=8,
+            va="center")
+    for key, colour, yfrac in (("at_release", "tab:purple", 0.93), ("near_ground", "tab:gray", 0.83)):
         w = plan["wind"][key]
         if w["speed_mps"] > 0:
             u = (w["east_mps"] / w["speed_mps"], w["north_mps"] / w["speed_mps"])  # where the air moves to
-            ax.annotate("", xy=(0.1 + 0.05 * u[0], yfrac + 0.05 * u[1]), xytext=(0.1 - 0.05 * u[0], yfrac - 0.05 * u[1]),
+            ax.annotate("", xy=(0.08 + 0.035 * u[0], yfrac + 0.035 * u[1]), xytext=(0.08 - 0.035 * u[0], yfrac - 0.035 * u[1]),
                         xycoords="axes fraction",
                         arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 2})
-            ax.text(0.18, yfrac, f"wind {w['speed_mps']:.1f} m/s at {w['altitude_m']:.0f} m", transform=ax.transAxes,
+            ax.text(0.14, yfrac, f"wind {w['speed_mps']:.1f} m/s at {w['altitude_m']:.0f} m", transform=ax.transAxes,
                     color=colour, fontsize=8, va="center")
     p = plan["probability"]
     ax.set_title(f"{plan['scenario']}: P(zone) = {100 * p['p']:.1f} % "
@@ -69,7 +75,7 @@ def plan_figure(ctx, plan: dict, path: Path) -> Path:
     ax.set_xlabel("east (m)")
     ax.set_ylabel("north (m)")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.legend(loc="lower right", fontsize=7, framealpha=0.85)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, framealpha=0.85)
     ax.grid(True, lw=0.3, alpha=0.5)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")

@@ -50,9 +50,10 @@ class WeatherGrid:
 
         try:
             prof, info = profile(self.path, float(lat_deg), float(lon_deg), self.time)
-        except InputError as exc:
+        except InputError as exc:  # the importer names its own flags; here the time is --weather-time
+            msg = str(exc).replace("--time ", "--weather-time ")
             raise InputError(f"--weather-grid {self.path}: at the candidate release point ({lat_deg:.5f}, "
-                             f"{lon_deg:.5f}): {exc}") from None
+                             f"{lon_deg:.5f}): {msg}") from None
         good = prof.dropna().sort_values("altitude_m").drop_duplicates("altitude_m")
         if len(good) < 2:
             raise InputError(f"--weather-grid {self.path}: fewer than 2 levels with data at ({lat_deg:.5f}, {lon_deg:.5f})")
