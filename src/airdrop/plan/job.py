@@ -230,10 +230,9 @@ def run_plan(o: PlanOptions) -> dict:
         if at is not None:
             at.close()
         raise
-    for name in PRODUCTS:  # an --overwrite run must not leave an older run's figure or GeoJSON behind
-        (out / name).unlink(missing_ok=True)
+    t_setup = time.perf_counter() - t0
     res = _translation(o, comp, full, target) if at is None else _iterative(o, at, frame, target)
-    t_fly = time.perf_counter() - t0
+    t_fly = time.perf_counter() - t0 - t_setup
     cloud, r = res["cloud"], np.asarray(res["release_ne"], float)
     dn, de = cloud.north_m, cloud.east_m
     has_error = bool(wind_paths) or o.wind_error_mps > 0
@@ -245,7 +244,7 @@ def run_plan(o: PlanOptions) -> dict:
         _require_landings(cloud_nw, "landing cloud without the wind error")
     p_without = probability(zone, r, cloud_nw.north_m, cloud_nw.east_m) if cloud_nw is not None else p_with
     t1 = time.perf_counter()
-    t_without = t1 - t0 - t_fly
+    t_without = t1 - t0 - t_setup - t_fly
     grid = probability_grid(zone, dn, de, o.p_min, r, o.cells)
     polys = window_polygons(grid, o.p_min)
     heading = float(res["comp"].scenario.release.heading_deg)
@@ -259,6 +258,8 @@ def run_plan(o: PlanOptions) -> dict:
                          area_m2=polygons_area_m2(polys), slip=slip, span=span_along_across(polys, heading))
     t2 = time.perf_counter()
     result = report.write_all(ctx, out)
-    result["_run"] = {"wall_s": time.perf_counter() - t0, "flying_s": t_fly, "flying_without_wind_error_s": t_without,
+    for name in set(PRODUCTS) - set(result["outputs"]):  # an --overwrite run leaves no older figure or GeoJSON
+        (out / name).unlink(missing_ok=True)
+    result["_run"] = {"wall_s": time.perf_counter() - t0, "setup_s": t_setup, "flying_s": t_fly, "flying_without_wind_error_s": t_without,
                       "window_s": t_window, "outputs_s": time.perf_counter() - t2}
     return result

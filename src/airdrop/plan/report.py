@@ -72,6 +72,21 @@ def _cep(ctx: Context, centre) -> dict:
             "std_north_m": c["std_north_m"], "std_east_m": c["std_east_m"], "corr_north_east": c["corr_north_east"]}
 
 
+def _grid_spacing(info: dict) -> dict | None:
+    """Spacing of the weather grid's cell around the release point, m (WGS-84 radii of curvature),
+    to set beside the drift: the profile is held over a descent much shorter than a cell."""
+    from ..output.geo import WGS84_A, WGS84_E2
+
+    lats, lons = info.get("grid_latitudes"), info.get("grid_longitudes")
+    if not lats or not lons:
+        return None
+    phi = math.radians(0.5 * (lats[0] + lats[1]))
+    s2 = math.sin(phi) ** 2
+    rn = WGS84_A * (1 - WGS84_E2) / (1 - WGS84_E2 * s2) ** 1.5
+    re = WGS84_A / math.sqrt(1 - WGS84_E2 * s2) * math.cos(phi)
+    return {"north_m": abs(math.radians(lats[1] - lats[0])) * rn, "east_m": abs(math.radians(lons[1] - lons[0])) * re}
+
+
 def _wind_error(ctx: Context) -> dict:
     o = ctx.options
     parts = []
@@ -98,6 +113,7 @@ def build_plan(ctx: Context) -> dict:
         route.update(converged=rr["converged"], miss_m=rr["miss_m"], tol_m=o.tol_m, flights=len(rr["history"]),
                      iterations=rr["history"], profile=info,
                      profile_taken_at="the release point, held over the descent",
+                     grid_spacing_m=_grid_spacing(info),
                      window_note="the window is the final cloud translated: the field is taken as uniform over it")
     release = {**_point(ctx, ctx.release), "altitude_m": float(rel.altitude_m), "heading_deg": float(rel.heading_deg),
                "speed_mps": float(rel.speed_mps), "flight_path_deg": float(rel.flight_path_deg)}
