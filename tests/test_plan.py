@@ -112,6 +112,25 @@ def test_wind_error_gives_the_normal_cloud_and_its_exact_circle_probability(tmp_
     assert res["probability_without_wind_error"]["p"] == 1.0  # without it the point mass always hits
 
 
+@pytest.mark.parametrize("turbulence", [{"sigma_mps": 1e-9}, {"sigma_mps": 3.0, "scale": 0.0}])
+def test_wind_error_is_the_same_on_top_of_negligible_or_switched_off_turbulence(tmp_path, turbulence):
+    from airdrop.montecarlo.dispersion import parse_dispersions
+    from airdrop.plan.cloud import CloudJob, fly_cloud
+    from airdrop.scenario import load_scenario
+    from airdrop.scenario.compile import compile_scenario
+
+    scen = point_mass(tmp_path)
+    clouds = []
+    for sets in ([], [f"environment.turbulence={json.dumps(turbulence)}"]):
+        s, base, _ = load_scenario(scen, sets)
+        comp = compile_scenario(s, base)
+        clouds.append(fly_cloud(CloudJob(comp, parse_dispersions(s, comp), 4, 1.5), 12))
+    plain, turb = clouds
+    assert np.ptp(plain.east_m) > 10.0  # the wind error does move the landings
+    np.testing.assert_allclose(turb.north_m, plain.north_m, atol=1e-3)
+    np.testing.assert_allclose(turb.east_m, plain.east_m, atol=1e-3)
+
+
 def test_altitude_dispersion_gives_the_exact_one_dimensional_probability(tmp_path):
     sig_h, radius = 200.0, 50.0
     scen = point_mass(tmp_path)
