@@ -265,11 +265,12 @@ def _grid_scenario(tmp_path, name="grid.yaml"):
 WHEN = datetime(2024, 5, 1, 12, tzinfo=UTC)
 
 
-def test_iterative_route_agrees_with_translation_on_a_uniform_field(tmp_path):
+@pytest.mark.parametrize("profile_at", ["release", "descent"])
+def test_iterative_route_agrees_with_translation_on_a_uniform_field(tmp_path, profile_at):
     nc = era5_file(tmp_path / "uniform.nc", WHEN, lambda lon: np.full(lon.shape, 6.0))
     scen = _grid_scenario(tmp_path)
     it = plan(tmp_path, scen, "it", target_ne=(300.0, 900.0), radius_m=100.0, n=20, weather_grid=nc,
-              weather_time=WHEN.isoformat(), tol_m=1.0)
+              weather_time=WHEN.isoformat(), tol_m=1.0, profile_at=profile_at)
     assert it["route"]["name"] == "iterative" and it["route"]["converged"] and it["route"]["miss_m"] <= 1.0
     profile_tables(tmp_path, 6.0)
     tr = plan(tmp_path, scen, "tr", target_ne=(300.0, 900.0), radius_m=100.0, n=20,
@@ -314,6 +315,19 @@ def test_iterative_route_refuses_a_dispersion_the_grid_replaces_before_writing(t
     late = run_cli("plan", scen, "--target-ne", "0,500", "--radius", "100", "-n", 5, "--weather-grid", nc,
                    "--weather-time", "2024-06-01T12:00", "--out", tmp_path / "o")
     assert late.returncode == 2 and "--weather-time" in late.stderr and not (tmp_path / "o").exists()
+
+
+def test_descent_profile_sees_the_stronger_wind_down_the_path(tmp_path):
+    # u grows eastward and the load drifts east: along the descent the wind is stronger than at the
+    # release point, so the release must move further upwind (west) than with the release-point profile
+    nc = era5_file(tmp_path / "varying.nc", WHEN, lambda lon: 4.0 + 300.0 * (lon - LON0))  # ~4 m/s per km
+    scen = _grid_scenario(tmp_path)
+    kw = dict(target_ne=(0.0, 2500.0), radius_m=100.0, n=10, weather_grid=nc, weather_time=WHEN.isoformat(), tol_m=1.0)
+    rel = plan(tmp_path, scen, "rel", profile_at="release", **kw)
+    dsc = plan(tmp_path, scen, "dsc", profile_at="descent", **kw)
+    assert dsc["route"]["converged"] and dsc["route"]["miss_m"] <= 1.0
+    assert dsc["route"]["profile"]["profile_points_along_descent"] >= 2
+    assert dsc["release_point"]["east_m"] < rel["release_point"]["east_m"] - 3.0
 
 
 # ----------------------------------------------------------------------------- CLI

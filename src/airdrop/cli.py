@@ -294,6 +294,8 @@ def plan(
     weather_grid: Optional[Path] = typer.Option(None, "--weather-grid", help="Gridded weather (ERA5 pressure levels) "
                                                 "that varies in space: takes the iterative route."),
     weather_time: Optional[str] = typer.Option(None, "--weather-time", help="UTC time of the drop in --weather-grid (ISO 8601)."),
+    profile_at: str = typer.Option("release", "--profile-at", help="Iterative route: take the profile at the 'release' "
+                                   "point, or each level where the nominal 'descent' crosses it."),
     set_: Optional[List[str]] = SetOpt,
     overwrite: bool = OverwriteOpt,
 ) -> None:
@@ -311,7 +313,8 @@ def plan(
     opts = PlanOptions(out=out, scenario=scenario, overrides=set_, target_latlon=_pair(target, "--target", "LAT,LON in degrees"),
                        target_ne=_pair(target_ne, "--target-ne", "NORTH,EAST in metres"), zone_path=zone, radius_m=radius,
                        n=n, seed=seed, p_min=p_min, wind_error_mps=wind_error, jobs=jobs, centre=centre, cells=grid,
-                       tol_m=tol_m, max_iter=max_iter, weather_grid=weather_grid, weather_time=weather_time, plots=plots,
+                       tol_m=tol_m, max_iter=max_iter, weather_grid=weather_grid, weather_time=weather_time,
+                       profile_at=profile_at, plots=plots,
                        overwrite=overwrite)
     try:
         res = run_plan(opts)

@@ -35,6 +35,7 @@ from .zone import Zone, circle, read_geojson
 PRODUCTS = ["plan.json", "plan.geojson", "report.md", "plan.png"]
 WIND_PREFIX = "environment.wind."
 CENTRES = ("mean", "median")
+PROFILE_AT = ("release", "descent")
 
 
 @dataclass
@@ -60,6 +61,7 @@ class PlanOptions:
     max_iter: int = 10
     weather_grid: Path | None = None
     weather_time: str | None = None
+    profile_at: str = "release"
     plots: bool = False
     overwrite: bool = False
     extra: dict = field(default_factory=dict)
@@ -85,6 +87,7 @@ def check_options(o: PlanOptions) -> None:
               (o.cells < 10, f"--grid {o.cells}: at least 10 points per side"),
               (not (math.isfinite(o.tol_m) and o.tol_m > 0), f"--tol-m {o.tol_m:g}: must be a positive distance, m"),
               (o.max_iter < 1, f"--max-iter {o.max_iter}: at least 1"),
+              (o.profile_at not in PROFILE_AT, f"--profile-at {o.profile_at}: allowed: {', '.join(PROFILE_AT)}"),
               (o.weather_grid is not None and not o.weather_time, "--weather-grid needs --weather-time (ISO UTC time of the drop)"),
               (o.weather_time is not None and o.weather_grid is None, "--weather-time needs --weather-grid")]
     for bad, msg in checks:
@@ -178,7 +181,8 @@ def _iterative(o, at, frame, target) -> dict:
     try:
         def fly_at(r):
             lat, lon = frame.to_latlon(r[0], r[1])
-            scen, comp, info, wind = at.compiled_at(lat, lon)
+            scen, comp, info, wind = (at.compiled_at(lat, lon) if o.profile_at == "release"
+                                      else at.compiled_along(frame.to_latlon, r))
             full, without, wind_paths = _dispersion_plans(scen, comp, "iterative")
             cloud = fly_cloud(CloudJob(comp, full, o.seed, o.wind_error_mps), o.n, o.jobs)
             _require_landings(cloud, f"landing cloud at ({lat:.5f}, {lon:.5f})")

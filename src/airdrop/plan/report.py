@@ -112,7 +112,9 @@ def build_plan(ctx: Context) -> dict:
         info = rr.get("info") or {}
         route.update(converged=rr["converged"], miss_m=rr["miss_m"], tol_m=o.tol_m, flights=len(rr["history"]),
                      iterations=rr["history"], profile=info,
-                     profile_taken_at="the release point, held over the descent",
+                     profile_taken_at=("the release point, held over the descent" if o.profile_at == "release" else
+                                       "each level where the nominal descent (flown with the release-point profile) "
+                                       "crosses its altitude"),
                      grid_spacing_m=_grid_spacing(info),
                      window_note="the window is the final cloud translated: the field is taken as uniform over it")
     release = {**_point(ctx, ctx.release), "altitude_m": float(rel.altitude_m), "heading_deg": float(rel.heading_deg),
@@ -151,7 +153,8 @@ def build_plan(ctx: Context) -> dict:
                      "zone": str(o.zone_path) if o.zone_path else None, "radius_m": o.radius_m, "n": o.n, "seed": o.seed,
                      "p_min": o.p_min, "wind_error_mps": o.wind_error_mps, "jobs": o.jobs, "centre": o.centre,
                      "grid": o.cells, "tol_m": o.tol_m, "max_iter": o.max_iter,
-                     "weather_grid": str(o.weather_grid) if o.weather_grid else None, "weather_time": o.weather_time},
+                     "weather_grid": str(o.weather_grid) if o.weather_grid else None, "weather_time": o.weather_time,
+                     "profile_at": o.profile_at},
     }
 
 

@@ -4,7 +4,9 @@ The flight model's wind and atmosphere are vertical profiles. With a gridded fie
 taken at the candidate release point (:func:`airdrop.importers.era5.profile`: bilinear in
 latitude/longitude, linear in time) and held over the descent, the wind as a table wind and the
 temperature and pressure as a table atmosphere; the drift of a drop (kilometres) is small beside the
-spacing of an ERA5 grid (0.25 deg, ~28 km), and plan.json reports both.
+spacing of an ERA5 grid (0.25 deg, ~28 km), and plan.json reports both. With ``profile_at="descent"``
+each level is read instead where the nominal descent (flown with the release-point profile) crosses
+that level's altitude.
 
 The release point solves ``G(r) = r + c(r) - t = 0`` (``c`` the landing cloud's centre relative to
 the release point flown with the profile at ``r``, ``t`` the target). Starting from a release over
@@ -23,6 +25,7 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+import pandas as pd
 
 from ..errors import InputError
 from ..output.io import write_csv
@@ -44,8 +47,8 @@ class WeatherGrid:
     time: str
 
     def profile_at(self, lat_deg: float, lon_deg: float):
-        """Wind and atmosphere tables at one place: (wind DataFrame altitude_m/east_mps/north_mps,
-        atmosphere DataFrame altitude_m/pressure_pa/temperature_k, info dict)."""
+        """The profile at one place: (DataFrame level_hpa, altitude_m, temperature_k, east_mps,
+        north_mps sorted by altitude, levels without data dropped; info dict)."""
         from ..importers.era5 import profile
 
         try:
@@ -54,13 +57,19 @@ class WeatherGrid:
             msg = str(exc).replace("--time ", "--weather-time ")
             raise InputError(f"--weather-grid {self.path}: at the candidate release point ({lat_deg:.5f}, "
                              f"{lon_deg:.5f}): {msg}") from None
-        good = prof.dropna().sort_values("altitude_m").drop_duplicates("altitude_m")
+        good = prof.dropna().sort_values("altitude_m").drop_duplicates("altitude_m").reset_index(drop=True)
         if len(good) < 2:
             raise InputError(f"--weather-grid {self.path}: fewer than 2 levels with data at ({lat_deg:.5f}, {lon_deg:.5f})")
-        wind = good[["altitude_m", "east_mps", "north_mps"]].reset_index(drop=True)
-        atm = good[["altitude_m"]].assign(pressure_pa=good["level_hpa"] * 100.0,
-                                          temperature_k=good["temperature_k"]).reset_index(drop=True)
-        return wind, atm, info
+        return good, info
+
+
+def tables(prof):
+    """Wind (altitude_m, east_mps, north_mps) and atmosphere (altitude_m, pressure_pa, temperature_k)
+    tables of a profile."""
+    wind = prof[["altitude_m", "east_mps", "north_mps"]].reset_index(drop=True)
+    atm = prof[["altitude_m"]].assign(pressure_pa=prof["level_hpa"] * 100.0,
+                                      temperature_k=prof["temperature_k"]).reset_index(drop=True)
+    return wind, atm
 
 
 def scenario_with_profile(raw: dict, wind, atm, folder: Path) -> dict:
@@ -87,16 +96,56 @@ class ProfileScenarios:
         self.count = 0
 
     def compiled_at(self, lat_deg: float, lon_deg: float):
-        """(Scenario, Compiled, profile info, wind table) at one place."""
+        """(Scenario, Compiled, profile info, profile) with the profile at one place."""
+        prof, info = self.grid.profile_at(lat_deg, lon_deg)
+        scen, comp = self.compiled_from(prof)
+        return scen, comp, info, prof
+
+    def compiled_from(self, prof):
+        """(Scenario, Compiled) flying a given profile."""
         from ..scenario import validate_data
         from ..scenario.compile import compile_scenario
 
-        wind, atm, info = self.grid.profile_at(lat_deg, lon_deg)
-        folder = Path(self._tmp.name) / f"at_{self.count:03d}"
+        wind, atm = tables(prof)
+        folder = Path(self._tmp.name) / f"profile_{self.count:03d}"
         folder.mkdir()
         self.count += 1
         scen = validate_data(scenario_with_profile(self.raw, wind, atm, folder), "scenario with the --weather-grid profile")
-        return scen, compile_scenario(scen, self.base), info, wind
+        return scen, compile_scenario(scen, self.base)
+
+    def compiled_along(self, to_latlon, r_ne):
+        """(Scenario, Compiled, info, profile) with each level taken where the nominal descent crosses
+        it: the nominal flight is flown once with the profile at the release point ``r_ne`` (m), and
+        level k of the profile is then read at the point of that path at level k's altitude (above the
+        release altitude: the release point; below the ground: the landing point). ``to_latlon(n, e)``
+        is the frame's projection."""
+        from ..core import layout as L
+        from ..scenario.compile import run_one
+
+        scen0, comp0, info, prof0 = self.compiled_at(*to_latlon(r_ne[0], r_ne[1]))
+        f = run_one(comp0, trajectory=True)
+        cols = L.TRAJ_COLUMNS
+        alt = np.minimum.accumulate(f.traj[:, cols.index("altitude_m")])  # monotone for the interpolation
+        north, east = f.traj[:, cols.index("north_m")], f.traj[:, cols.index("east_m")]
+        cache: dict = {}
+        rows = []
+        for _, row in prof0.iterrows():
+            z = float(row["altitude_m"])
+            if z >= alt[0]:
+                pos = (0.0, 0.0)
+            elif z <= alt[-1]:
+                pos = (float(north[-1]), float(east[-1]))
+            else:
+                pos = (float(np.interp(z, alt[::-1], north[::-1])), float(np.interp(z, alt[::-1], east[::-1])))
+            key = (round(pos[0]), round(pos[1]))
+            if key not in cache:
+                cache[key] = self.grid.profile_at(*to_latlon(r_ne[0] + pos[0], r_ne[1] + pos[1]))[0] if any(key) else prof0
+            here = cache[key]
+            match = here[here["level_hpa"] == row["level_hpa"]]
+            rows.append(match.iloc[0] if len(match) else row)
+        prof = pd.DataFrame(rows).sort_values("altitude_m").drop_duplicates("altitude_m").reset_index(drop=True)
+        scen, comp = self.compiled_from(prof)
+        return scen, comp, {**info, "profile_points_along_descent": len(cache)}, prof
 
     def close(self) -> None:
         self._tmp.cleanup()
