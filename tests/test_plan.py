@@ -131,12 +131,42 @@ def test_wind_error_is_the_same_on_top_of_negligible_or_switched_off_turbulence(
     np.testing.assert_allclose(turb.east_m, plain.east_m, atol=1e-3)
 
 
-def test_altitude_dispersion_gives_the_exact_one_dimensional_probability(tmp_path):
-    sig_h, radius = 200.0, 50.0
+def _altitude_dispersed(tmp_path, sigma_m=200.0, **extra):
     scen = point_mass(tmp_path)
     data = __import__("yaml").safe_load(scen.read_text())
-    data["dispersions"] = {"release.altitude_m": {"normal": {"sigma": sig_h}}}
-    write_yaml(scen, data)
+    data["dispersions"] = {"release.altitude_m": {"normal": {"sigma": sigma_m}}}
+    data.update(extra)
+    return write_yaml(scen, data)
+
+
+def test_cloud_is_the_montecarlo_landing_of_the_same_samples(tmp_path):
+    from airdrop.montecarlo.dispersion import parse_dispersions
+    from airdrop.montecarlo.runner import MonteCarloJob, run_chunk
+    from airdrop.plan.cloud import CloudJob, fly_cloud
+    from airdrop.scenario import load_scenario
+    from airdrop.scenario.compile import compile_scenario
+
+    s, base, _ = load_scenario(_altitude_dispersed(tmp_path))
+    comp = compile_scenario(s, base)
+    disp = parse_dispersions(s, comp)
+    cloud = fly_cloud(CloudJob(comp, disp, 6), 25)
+    _, _, cols = run_chunk(MonteCarloJob(comp, disp, 6, 0.0, 0.0), 0, 25)
+    np.testing.assert_array_equal(cloud.north_m, cols["landing_north_m"])
+    np.testing.assert_array_equal(cloud.east_m, cols["landing_east_m"])
+
+
+def test_samples_that_do_not_land_are_counted_and_left_out(tmp_path):
+    # a time cap just above the nominal fall time: the higher releases do not reach the ground
+    scen = _altitude_dispersed(tmp_path, solver={"max_time_s": H / VT + 0.5})
+    res = plan(tmp_path, scen, target_ne=(0.0, 0.0), radius_m=400.0, n=40, seed=1)
+    d = res["dispersion"]
+    assert 0 < d["n_landed"] < 40 and sum(d["failures"].values()) == 40 - d["n_landed"]
+    assert res["probability"]["n"] == d["n_landed"] and res["probability"]["p"] == 1.0
+
+
+def test_altitude_dispersion_gives_the_exact_one_dimensional_probability(tmp_path):
+    sig_h, radius = 200.0, 50.0
+    scen = _altitude_dispersed(tmp_path, sig_h)
     res = plan(tmp_path, scen, target_ne=(0.0, 0.0), radius_m=radius, n=300, seed=2)
     s = W * sig_h / VT  # the drift is W h / v_t: normal along the wind
     delta = W * H / VT - res["landing_centre"]["drift_east_m"]  # true mean landing minus the target
