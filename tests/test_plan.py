@@ -228,6 +228,26 @@ def test_translated_zone_gives_the_translated_window():
         assert sa[k] == pytest.approx(sb[k], abs=0.1)
 
 
+def test_row_sweep_map_and_exact_slips_match_point_in_polygon_tests():
+    from airdrop.plan.carp import grid_map, heading_axes
+
+    a = np.linspace(0, 2 * np.pi, 151)[:-1]
+    ring = np.column_stack([400 * np.cos(a) * (1 + 0.15 * np.sin(5 * a)), 400 * np.sin(a)])  # star-like, non-convex
+    hole = np.array([[-40.0, -250.0], [-40.0, -150.0], [60.0, -150.0], [60.0, -250.0]])
+    zone = Zone("polygon", polygons=[[ring, hole]])
+    d = np.random.default_rng(2).normal(0.0, 120.0, size=(600, 2))
+    gn, ge = np.linspace(-600, 600, 41), np.linspace(-550, 550, 37)
+    GN, GE = np.meshgrid(gn, ge, indexing="ij")
+    np.testing.assert_array_equal(grid_map(zone, gn, ge, d[:, 0], d[:, 1]), probability_map(zone, GN, GE, d[:, 0], d[:, 1]))
+    for h in (0.0, 37.0, 200.0):
+        u, _ = heading_axes(h)
+        slip = slip_extents(zone, (0.0, 0.0), h, d[:, 0], d[:, 1], 0.6, 2000.0)["forward_m"]
+        s = np.linspace(0.0, 2000.0, 4001)  # 0.5 m steps of the matplotlib test
+        p = probability_map(zone, s * u[0], s * u[1], d[:, 0], d[:, 1])
+        first_below = s[np.flatnonzero(p < 0.6)[0]]
+        assert first_below - 0.5 <= slip <= first_below
+
+
 def test_translated_target_moves_the_whole_plan(tmp_path):
     scen = point_mass(tmp_path)
     a = plan(tmp_path, scen, "a", target_ne=(0.0, 0.0), radius_m=80.0, n=50, wind_error_mps=1.0, p_min=0.8)

@@ -74,12 +74,57 @@ def heading_axes(heading_deg: float) -> tuple[np.ndarray, np.ndarray]:
     return np.array([math.cos(h), math.sin(h)]), np.array([-math.sin(h), math.cos(h)])
 
 
+def grid_map(zone: Zone, gn: np.ndarray, ge: np.ndarray, dn: np.ndarray, de: np.ndarray) -> np.ndarray | None:
+    """P on the grid ``gn`` x ``ge`` (m, ``ge`` increasing) by rows: for row ``n`` and sample ``i`` the
+    release points whose landing falls inside are the east intervals where the line north = n + dn_i
+    crosses the zone, shifted by -de_i; the grid points in each interval are counted with a difference
+    array. Exact like :func:`probability_map` (closed intervals), O(rows x samples x edges) instead of
+    O(rows x columns x samples x edges). None when the zone cannot give intervals (overlapping polygons).
+
+    Returns
+    -------
+    numpy.ndarray or None
+        Probabilities, shape (len(gn), len(ge)), indexed [north, east].
+    """
+    n = dn.size
+    origins = np.column_stack([(gn[:, None] + dn[None, :]).ravel(), np.tile(de, gn.size)])
+    iv = zone.line_intervals(origins, np.array([0.0, 1.0]))
+    if iv is None:
+        return None
+    idx, t0, t1 = iv
+    rows = idx // n
+    diff = np.zeros((gn.size, ge.size + 1))
+    np.add.at(diff, (rows, np.searchsorted(ge, t0, side="left")), 1.0)
+    np.add.at(diff, (rows, np.searchsorted(ge, t1, side="right")), -1.0)
+    return np.cumsum(diff[:, :-1], axis=1) / n
+
+
+def _slip_exact(iv, n: int, p_min: float, s_max: float) -> float | None:
+    """Slip from a sweep over the exact intervals (index, t0, t1) of the shift s along the direction
+    (a sample's intervals are disjoint, so the intervals covering s count the samples inside)."""
+    _, t0, t1 = iv
+    count = int(np.sum((t0 <= 0.0) & (t1 >= 0.0)))
+    if count / n < p_min:
+        return None
+    # events beyond 0: entries count at their point, exits just after theirs (closed intervals)
+    pos = np.concatenate([t0[t0 > 0.0], t1[t1 >= 0.0]])
+    step = np.concatenate([np.ones(int(np.sum(t0 > 0.0))), -np.ones(int(np.sum(t1 >= 0.0)))])
+    order = np.lexsort((-step, pos))  # by position, entries before exits
+    level = count + np.cumsum(step[order])
+    drop = np.flatnonzero((level / n < p_min) & (step[order] < 0))
+    return float(min(pos[order][drop[0]], s_max)) if drop.size else float(s_max)
+
+
 def slip_distance(zone: Zone, r_ne, direction: np.ndarray, dn, de, p_min: float, s_max: float) -> float | None:
     """How far (m) the release may move from ``r_ne`` along the unit vector ``direction`` with
-    P >= ``p_min`` all the way: a scan of :data:`SLIP_SCAN` points out to ``s_max``, then bisection on
-    the first step below the threshold (P is a step function of the distance). None when P is
-    already below the threshold at ``r_ne``; ``s_max`` when it never drops within the scan."""
+    P >= ``p_min`` all the way. Exact when the zone gives line intervals (a sweep over where each
+    sample's landing line enters and leaves the zone); otherwise a scan of :data:`SLIP_SCAN` points
+    out to ``s_max`` and bisection on the first step below the threshold. None when P is already
+    below the threshold at ``r_ne``; ``s_max`` when it never drops within ``s_max``."""
     r = np.asarray(r_ne, float)
+    iv = zone.line_intervals(np.column_stack([r[0] + dn, r[1] + de]), direction)
+    if iv is not None:
+        return _slip_exact(iv, dn.size, p_min, s_max)
     if probability_map(zone, r[0], r[1], dn, de) < p_min:
         return None
     s = np.linspace(0.0, s_max, SLIP_SCAN)

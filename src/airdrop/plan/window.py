@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from .carp import heading_axes, probability_map
+from .carp import grid_map, heading_axes, probability_map
 from .zone import Zone, shoelace
 
 MARGIN_CELLS = 3
@@ -62,8 +62,10 @@ def probability_grid(zone: Zone, dn, de, p_min: float, release_ne, cells: int) -
     cn, ce = (n1 - n0) / max(cells - 1 - 2 * MARGIN_CELLS, 1), (e1 - e0) / max(cells - 1 - 2 * MARGIN_CELLS, 1)
     gn = np.linspace(n0 - MARGIN_CELLS * cn, n1 + MARGIN_CELLS * cn, cells)
     ge = np.linspace(e0 - MARGIN_CELLS * ce, e1 + MARGIN_CELLS * ce, cells)
-    GN, GE = np.meshgrid(gn, ge, indexing="ij")
-    p = probability_map(zone, GN, GE, dn, de)
+    p = grid_map(zone, gn, ge, dn, de)
+    if p is None:  # overlapping polygons: point by point
+        GN, GE = np.meshgrid(gn, ge, indexing="ij")
+        p = probability_map(zone, GN, GE, dn, de)
     return {"north_m": gn, "east_m": ge, "p": p, "reachable": reachable,
             "cell_north_m": float(gn[1] - gn[0]), "cell_east_m": float(ge[1] - ge[0])}
 

@@ -68,6 +68,65 @@ class Zone:
             inside[cand] |= sub
         return inside.reshape(n.shape)
 
+    def line_intervals(self, origins: np.ndarray, direction):
+        """Where lines cross the zone: for each origin o (rows of an (m, 2) array of north, east in m)
+        the parameter intervals [t0, t1] (m, ``direction`` a unit vector u) with o + t u inside.
+
+        Returns
+        -------
+        (index, t0, t1) : numpy arrays, or None
+            One entry per interval: the origin's row and the interval's ends, m. None when the
+            polygons may overlap (their bounding boxes intersect): then the union is not the sum of
+            the polygons and :meth:`contains` must be used.
+
+        Notes
+        -----
+        Circle: the roots of |o + t u - c|^2 = R^2. Polygons: in the frame (a, b) = (along u, across
+        u) an edge A-B crosses the line b = b_o when exactly one end lies above it (half-open rule, so
+        a vertex on the line is counted once), at t = a_A + (b_o - b_A)(a_B - a_A)/(b_B - b_A) - a_o;
+        the crossings of all rings, sorted along the line, pair up into the inside intervals
+        (even-odd rule, so holes cut them).
+        """
+        o = np.asarray(origins, float).reshape(-1, 2)
+        u = np.asarray(direction, float)
+        if self.kind == "circle":
+            rel = o - np.asarray(self.centre_ne)
+            b = rel @ u
+            disc = b * b - (np.einsum("ij,ij->i", rel, rel) - self.radius_m ** 2)
+            hit = np.flatnonzero(disc >= 0.0)
+            root = np.sqrt(disc[hit])
+            return hit, -b[hit] - root, -b[hit] + root
+        if not self._disjoint():
+            return None
+        v = np.array([-u[1], u[0]])  # across the line
+        edges = np.vstack([np.hstack([r, np.roll(r, -1, axis=0)]) for rings in self.polygons for r in rings])
+        aa, ba = edges[:, :2] @ u, edges[:, :2] @ v
+        ab, bb = edges[:, 2:] @ u, edges[:, 2:] @ v
+        keep = ba != bb
+        aa, ba, ab, bb = aa[keep], ba[keep], ab[keep], bb[keep]
+        slope = (ab - aa) / (bb - ba)
+        ao, bo = o @ u, o @ v
+        idx, ts = [], []
+        step = max(1, 4_000_000 // max(aa.size, 1))
+        for s0 in range(0, o.shape[0], step):
+            b_here = bo[s0:s0 + step, None]
+            rows, cols = np.nonzero((ba[None, :] > b_here) != (bb[None, :] > b_here))
+            idx.append(rows + s0)
+            ts.append(aa[cols] + (bo[rows + s0] - ba[cols]) * slope[cols] - ao[rows + s0])
+        idx, ts = np.concatenate(idx), np.concatenate(ts)
+        order = np.lexsort((ts, idx))
+        idx, ts = idx[order], ts[order]  # each origin has an even number of crossings: pairs never straddle
+        return idx[0::2], ts[0::2], ts[1::2]
+
+    def _disjoint(self) -> bool:
+        """Whether the polygons' bounding boxes are pairwise disjoint (so their intervals add up)."""
+        boxes = [(r[0][:, 0].min(), r[0][:, 0].max(), r[0][:, 1].min(), r[0][:, 1].max()) for r in self.polygons]
+        for i, p in enumerate(boxes):
+            for q in boxes[i + 1:]:
+                if p[0] <= q[1] and q[0] <= p[1] and p[2] <= q[3] and q[2] <= p[3]:
+                    return False
+        return True
+
     def bounds(self) -> tuple[float, float, float, float]:
         """Bounding box (north_min, north_max, east_min, east_max), m."""
         if self.kind == "circle":
