@@ -10,6 +10,10 @@ The release point puts the cloud's centre (mean point of impact, or the per-comp
 the target ``t``: ``r* = t - centre(d)``. The probability's 95 % interval is the Wilson score
 interval of a binomial proportion (E. B. Wilson, JASA 22:209-212, 1927; via statsmodels), which
 keeps its coverage near 95 % also for proportions near 0 or 1, where a plan's probabilities lie.
+
+On a grid the map is counted row by row from where each sample's line crosses the zone
+(:func:`grid_map`), and the slip along a direction from where each sample's landing line enters
+and leaves it (:func:`slip_distance`): both exact for the cloud, without testing every point.
 """
 
 from __future__ import annotations

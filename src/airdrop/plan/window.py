@@ -7,7 +7,9 @@ The grid covers every point that can reach ``p_min``. Along north: P(r) >= p nee
 
     north_min - d_(n - ceil(p n) + 1) <= r_n <= north_max - d_(ceil(p n)),
 
-and the same along east; a margin of a few cells keeps the contour closed. The polygon is the
+and the same along east; a margin of a few cells keeps the contour closed. The map is counted row
+by row (:func:`airdrop.plan.carp.grid_map`: where each sample's shifted grid row crosses the zone),
+exactly as the point-by-point test would count it. The polygon is the
 filled contour of the map at ``p_min`` (contourpy, marching squares with linear interpolation), so
 its edges are accurate to about one grid cell; the slip distances of :mod:`airdrop.plan.carp` are
 exact for the landing cloud.
