@@ -248,6 +248,18 @@ def test_row_sweep_map_and_exact_slips_match_point_in_polygon_tests():
         assert first_below - 0.5 <= slip <= first_below
 
 
+def test_overlapping_polygons_count_their_union_once():
+    sq = lambda n0, e0, w: np.array([[n0, e0], [n0, e0 + w], [n0 + w, e0 + w], [n0 + w, e0]])  # noqa: E731
+    zone = Zone("polygon", polygons=[[sq(0.0, 0.0, 200.0)], [sq(100.0, 100.0, 200.0)]])  # overlap 100 m x 100 m
+    assert zone.line_intervals(np.zeros((1, 2)), np.array([0.0, 1.0])) is None
+    d = np.random.default_rng(3).uniform(-1.0, 1.0, size=(20000, 2)) * 150.0 + 150.0  # uniform over a 300 m square
+    p = probability(zone, (0.0, 0.0), d[:, 0], d[:, 1])
+    exact = (2 * 200.0 ** 2 - 100.0 ** 2) / 300.0 ** 2  # area of the union over the square's
+    assert p["ci95"][0] <= exact <= p["ci95"][1]
+    grid = probability_grid(zone, d[:2000, 0], d[:2000, 1], 0.5, (0.0, 0.0), 20)
+    assert np.all(np.isfinite(grid["p"])) and grid["p"].max() <= 1.0
+
+
 def test_translated_target_moves_the_whole_plan(tmp_path):
     scen = point_mass(tmp_path)
     a = plan(tmp_path, scen, "a", target_ne=(0.0, 0.0), radius_m=80.0, n=50, wind_error_mps=1.0, p_min=0.8)
