@@ -2,7 +2,7 @@
 
 Run from the repository root:  .venv/bin/python benchmarks/validation_table.py [--json FILE]
 
-Needs ../shared/data (the real records; see its README for sources and licences). The numbers
+Reads validation/data (the real records; see its README for sources and licences). The numbers
 are computed by tests/validation/validation_flights.py, the same code the validation tests
 (tests/validation, run by `make test`) assert on; its module docstring states every treatment
 (start of the dropsonde comparison, barometric-to-geometric heights, ERA5 time, GPS-drift wind).

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED_DATA = ROOT.parent / "shared" / "data"
+SHARED_DATA = ROOT / "validation" / "data"  # the real records, in the repository (see its README)
 
 # The reference drop: 100 kg under one 25 m2 main, vertical release at 3 km.
 REFERENCE_DROP = {
@@ -51,6 +51,5 @@ def run_cli(*args, cwd=None, timeout=300):
 
 @pytest.fixture
 def shared_data():
-    if not SHARED_DATA.is_dir():
-        pytest.skip(f"shared data not found at {SHARED_DATA}")
+    assert SHARED_DATA.is_dir(), f"validation data missing from the repository: {SHARED_DATA}"
     return SHARED_DATA

@@ -215,13 +215,9 @@ def test_identification_section_is_validated():
 
 # ------------------------------------------------------------------------------- real data
 def _import_sonde(out):
-    src = SHARED_DATA / "dropsonde_halo_2024-08-11" / "D20240811_141701.2"
-    if not src.is_file():
-        pytest.skip(f"shared dropsonde data not found at {src}")
-    try:
-        from airdrop.importers import run_import
-    except ImportError:
-        pytest.skip("the AVAPS importer (airdrop.importers.run_import) is not available")
+    from airdrop.importers import run_import
+
+    src = SHARED_DATA / "dropsonde_halo_2024-08-11" / "D20240811_141701.2"  # in the repository
     run_import("avaps", src, out)
     return out
 

@@ -1,9 +1,9 @@
 """Tests of airdrop.importers on real (trimmed) files and on damaged input.
 
 Expected values come from the raw fixture text (counted here with simple independent parsing),
-from the facts stated in ../shared/data/README.md, from the flight computers' own columns
+from the facts stated in validation/data/README.md, from the flight computers' own columns
 (e.g. the TeleMega's pad distance) or from closed forms - never from the importers' output.
-The full-descent checks read ../shared/data directly and are skipped when it is absent.
+The full-descent checks read the full records in validation/data.
 """
 
 from __future__ import annotations
@@ -23,8 +23,7 @@ from airdrop.importers import KINDS, run_import
 from airdrop.importers import common as c
 
 FIX = Path(__file__).resolve().parent / "fixtures" / "importers"
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
-needs_data = pytest.mark.skipif(not DATA.is_dir(), reason=f"full data files not present ({DATA})")
+DATA = Path(__file__).resolve().parents[1] / "validation" / "data"
 
 AVAPS = FIX / "avaps_D20240811_141701_trim.2"
 CATS, CATS_GNSS = FIX / "cats_flight_data_faraday_trim.csv", FIX / "cats_gnss_faraday.csv"
@@ -150,7 +149,6 @@ def test_avaps_fixture(tmp_path):
     assert np.hypot(wind["east_mps"], wind["north_mps"]).max() < 60.0
 
 
-@needs_data
 def test_avaps_full_descent(tmp_path):
     s = run_import("avaps", DATA / "dropsonde_halo_2024-08-11" / "D20240811_141701.2", tmp_path)
     m, _ = _load(tmp_path)
@@ -220,7 +218,6 @@ def test_cats_fixture(tmp_path):
     assert scn["vehicle"]["mass_kg"] == 9.214
 
 
-@needs_data
 def test_cats_full_genesis(tmp_path):
     d = DATA / "rocketry_genesis_2023"
     s = run_import("cats", d / "flight_data_faraday.csv", tmp_path, gnss=d / "gnss_faraday.csv")
@@ -283,7 +280,6 @@ def test_altus_fixture(tmp_path):
     assert cds == pytest.approx({"drogue": 0.467, "main": 5.78}, abs=2e-3)
 
 
-@needs_data
 def test_altus_full_prometheus(tmp_path):
     f = DATA / "rocketry_prometheus_2022" / "2022-06-24-serial-6583-flight-0003-TeleMega.csv"
     s = run_import("altus-metrum", f, tmp_path)

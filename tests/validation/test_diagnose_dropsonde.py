@@ -8,14 +8,11 @@ says which of those hold up against the sonde's own sounding.)
 import math
 
 import pandas as pd
-import pytest
-from validation_flights import DATA, data_available
+from validation_flights import DATA
 
 from airdrop.diagnose.diagnosis import diagnose
 from airdrop.importers import run_import
 from airdrop.scenario import load_scenario, scenario_dict
-
-pytestmark = pytest.mark.skipif(not data_available(), reason=f"shared data not found at {DATA}")
 
 
 def test_dropsonde_diagnosis_names_wind_first(tmp_path):

@@ -3,7 +3,7 @@ landing point and the identified drag area, with the sonde's own atmosphere and 
 
 What is compared and why: see ``validation_flights`` (module docstring and ``dropsonde``). The
 measured values are the record's (GPS altitude / position of the imported measured.parquet);
-the facts they must match are from ../shared/data/README.md. Tolerances are error budgets of
+the facts they must match are from validation/data/README.md. Tolerances are error budgets of
 physics and data quality, stated at each test; none is a margin around the current result.
 """
 
@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import pytest
 import validation_flights as V
-
-pytestmark = pytest.mark.skipif(not V.data_available(), reason=f"real data not present in {V.DATA}")
 
 
 @pytest.fixture(scope="module")

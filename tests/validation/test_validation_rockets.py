@@ -3,7 +3,7 @@ Prometheus (Spaceport America 2022, TeleMega log, US76 + offset): the two stages
 areas, descent rate per stage, fall time, drift, and the Prometheus main's opening transient.
 
 What is compared and why: see ``validation_flights`` (module docstring, ``genesis``,
-``prometheus``, ``main_transient``). Facts are from ../shared/data/README.md. Tolerances are
+``prometheus``, ``main_transient``). Facts are from validation/data/README.md. Tolerances are
 error budgets of physics and data quality, stated at each test, not margins around the results.
 """
 
@@ -18,7 +18,6 @@ import yaml
 
 from airdrop.identify.data import read_measured
 
-pytestmark = pytest.mark.skipif(not V.data_available(), reason=f"real data not present in {V.DATA}")
 ROCKETS = ("genesis", "prometheus")
 _CACHE: dict = {}
 

@@ -1,7 +1,7 @@
 """Validation of airdrop against three real descents (issue 6, part 2).
 
 Shared by the tests in this folder and by ``benchmarks/validation_table.py`` (the README's
-validation table). Every flight is imported from the untouched files in ``../shared/data`` (see
+validation table). Every flight is imported from the untouched files in ``validation/data`` (see
 its README for sources, facts and licences) with ``airdrop.importers.run_import``, simulated with
 ``airdrop.scenario.compile`` and identified with ``airdrop.identify.problem``. Nothing here is tuned to the results:
 the treatments below were chosen from the data's known properties before comparing.
@@ -77,7 +77,7 @@ from airdrop.scenario.compile import (
     trajectory_table,
 )
 
-DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
+DATA = Path(__file__).resolve().parents[2] / "validation" / "data"
 SONDE_FILE = DATA / "dropsonde_halo_2024-08-11" / "D20240811_141701.2"
 GENESIS_FILE = DATA / "rocketry_genesis_2023" / "flight_data_faraday.csv"
 GENESIS_GNSS = DATA / "rocketry_genesis_2023" / "gnss_faraday.csv"
@@ -85,7 +85,7 @@ ERA5_FILE = DATA / "era5_euroc_2023" / "euroc_2023_all_windows.nc"
 PROMETHEUS_FILE = DATA / "rocketry_prometheus_2022" / "2022-06-24-serial-6583-flight-0003-TeleMega.csv"
 FILES = (SONDE_FILE, GENESIS_FILE, GENESIS_GNSS, ERA5_FILE, PROMETHEUS_FILE)
 
-# The teams' drag areas (shared/data/README.md), m2
+# The teams' drag areas (validation/data/README.md), m2
 TEAM_CDS = {"dropsonde": {"main": 0.61 * 0.09}, "genesis": {"drogue": 0.285, "main": 1.1},
             "prometheus": {"drogue": 0.467, "main": 5.78}}
 GENESIS_UTC = "2023-10-12T13:00:00Z"
