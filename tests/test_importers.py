@@ -22,6 +22,8 @@ from airdrop.errors import InputError
 from airdrop.importers import KINDS, run_import
 from airdrop.importers import common as c
 
+VEHICLES = Path(__file__).resolve().parents[1] / "validation" / "vehicles"
+
 FIX = Path(__file__).resolve().parent / "fixtures" / "importers"
 DATA = Path(__file__).resolve().parents[1] / "validation" / "data"
 
@@ -186,7 +188,7 @@ def test_avaps_damaged_input(tmp_path):
 
 # --- cats --------------------------------------------------------------------------------------
 def test_cats_fixture(tmp_path):
-    s = run_import("cats", CATS, tmp_path, gnss=CATS_GNSS)
+    s = run_import("cats", CATS, tmp_path, gnss=CATS_GNSS, vehicle=VEHICLES / "genesis.yaml")
     raw = pd.read_csv(CATS)
     g = pd.read_csv(CATS_GNSS)
     assert s["rows_read"] == len(raw) and _balanced(s)
@@ -220,7 +222,8 @@ def test_cats_fixture(tmp_path):
 
 def test_cats_full_genesis(tmp_path):
     d = DATA / "rocketry_genesis_2023"
-    s = run_import("cats", d / "flight_data_faraday.csv", tmp_path, gnss=d / "gnss_faraday.csv")
+    s = run_import("cats", d / "flight_data_faraday.csv", tmp_path, gnss=d / "gnss_faraday.csv",
+                   vehicle=VEHICLES / "genesis.yaml")
     # README / RocketPy: apogee 2916.7 m AGL (official 2916 m), main at 870 m, ~0.4 km east of the pad
     assert s["apogee_agl_m"] == pytest.approx(2916.7, abs=0.1)
     assert s["main_deploy"]["height_agl_m"] == pytest.approx(870, abs=10)
@@ -237,8 +240,11 @@ def test_cats_damaged_input(tmp_path):
         run_import("cats", CATS, tmp_path / "o2")
     with pytest.raises(InputError, match=f"{AVAPS.name}.*expected a CATS flight-data CSV"):
         run_import("cats", AVAPS, tmp_path / "o3", gnss=CATS_GNSS)
-    with pytest.raises(InputError, match=f"{CATS_GNSS.name}.*missing column"):
-        run_import("cats", CATS_GNSS, tmp_path / "o4", gnss=CATS)  # the two files swapped
+    # the two files swapped: recognised by their columns, imported the right way round and said so
+    s = run_import("cats", CATS_GNSS, tmp_path / "o4", gnss=CATS)
+    assert any("swapped" in a for a in s["assumptions"]) and s["file"] == str(CATS)
+    with pytest.raises(InputError, match=f"{CATS_GNSS.name}.*GNSS export.*--gnss"):
+        run_import("cats", CATS_GNSS, tmp_path / "o4b")  # the GNSS file alone: which one to give
     cut = _truncate(CATS, tmp_path / "cut.csv")
     with pytest.raises(InputError, match="cut.csv.*truncated"):
         run_import("cats", cut, tmp_path / "o5", gnss=CATS_GNSS)
@@ -257,13 +263,17 @@ def _altus_raw(path):
 
 
 def test_altus_fixture(tmp_path):
-    s = run_import("altus-metrum", ALTUS, tmp_path)
+    s = run_import("altus-metrum", ALTUS, tmp_path, vehicle=VEHICLES / "prometheus.yaml")
     raw = _altus_raw(ALTUS)
     assert s["rows_read"] == len(raw) and _balanced(s)
     assert s["dropped"]["duplicate_time"] == len(raw) - raw["time"].nunique() > 0
     first_drogue = raw[raw["state"] == "drogue"].iloc[0]
-    assert s["release"]["altitude_m"] == pytest.approx(1401 + first_drogue["height"], abs=0.01)
     m, scn = _load(tmp_path)
+    # the barometric height is kept as its own column; altitude_m is geometric (hot day: ~6 % higher,
+    # and close to the GPS's height above the pad, an independent measurement)
+    assert m["altitude_baro_m"].iloc[0] == pytest.approx(1401 + first_drogue["height"], abs=0.01)
+    assert s["release"]["altitude_m"] - 1401 == pytest.approx(s["apogee_gps_height_above_pad_m"], rel=0.01)
+    assert s["release"]["altitude_m"] - 1401 > 1.04 * first_drogue["height"]
     first_main = raw.loc[raw["state"] == "main", "time"].min()  # (its row repeats the spike below)
     assert (m["time_s"][m["stage"] == "main"].min() + first_drogue["time"]) == pytest.approx(first_main, abs=0.1)
     # the ejection-charge spike at 157.91 s (height 294.03 m between 464 and 448 m) is dropped
@@ -275,14 +285,18 @@ def test_altus_fixture(tmp_path):
     k = int(np.argmin(np.abs(m["time_s"] + first_drogue["time"] - raw["time"][j])))
     assert m["gps_altitude_m"][k] == pytest.approx(raw["gps_alt"][j], abs=40)
     _check_scenario(scn, tmp_path)
-    assert scn["sequence"][1]["when"]["altitude_m"] == pytest.approx(1401 + 457)
+    # the altimeter fires at its barometric 457 m: the trigger is the geometric altitude of that height,
+    # read here off the descent's own two altitude columns where the barometric one crosses 457 m
+    d = m.sort_values("height_agl_m")
+    assert scn["sequence"][1]["when"]["altitude_m"] == pytest.approx(
+        np.interp(457.0, d["height_agl_m"], d["altitude_m"]), abs=1.0)
     cds = {p["name"]: p["cd"] * p["area_m2"] for p in scn["parachutes"]}
     assert cds == pytest.approx({"drogue": 0.467, "main": 5.78}, abs=2e-3)
 
 
 def test_altus_full_prometheus(tmp_path):
     f = DATA / "rocketry_prometheus_2022" / "2022-06-24-serial-6583-flight-0003-TeleMega.csv"
-    s = run_import("altus-metrum", f, tmp_path)
+    s = run_import("altus-metrum", f, tmp_path, vehicle=VEHICLES / "prometheus.yaml")
     # README: apogee 3.90 km AGL; drogue ~29 m/s high up, ~25 low down; main ~6.6 m/s; ~1.17 km away
     assert s["apogee_agl_m"] == pytest.approx(3900, abs=15)
     assert 24 < s["median_descent_rate_mps"]["drogue"] < 30
@@ -429,7 +443,7 @@ def test_era5_refusals(tmp_path):
 
 # --- the library entry point -----------------------------------------------------------------------
 def test_run_import_options_and_overwrite(tmp_path):
-    assert KINDS == ("avaps", "altus-metrum", "cats", "eoss", "wyoming", "era5")
+    assert KINDS == ("avaps", "altus-metrum", "cats", "eoss", "wyoming", "era5", "dropsonde-nc")
     with pytest.raises(InputError, match="unknown"):
         run_import("csv", AVAPS, tmp_path)
     with pytest.raises(InputError, match="--gnss"):

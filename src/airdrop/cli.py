@@ -72,8 +72,13 @@ def simulate(
 
 
 @app.command()
-def validate(scenario: Optional[Path] = ScenarioArg, set_: Optional[List[str]] = SetOpt) -> None:
-    """Check a scenario (keys, types, ranges, parachute and event references, table files) without running it."""
+def validate(scenario: Optional[Path] = ScenarioArg, set_: Optional[List[str]] = SetOpt,
+             strict: bool = typer.Option(False, "--strict", help="Exit 2 when the scenario lists placeholders.")) -> None:
+    """Check a scenario (keys, types, ranges, parachute and event references, table files) without running it.
+
+    Values listed under `placeholders:` (written by `airdrop import` where the source is silent) are
+    named in a warning on stderr, less those given with --set; exit 0, or 2 with --strict.
+    """
     from .scenario import load_scenario
     from .scenario.compile import compile_scenario
 
@@ -85,6 +90,13 @@ def validate(scenario: Optional[Path] = ScenarioArg, set_: Optional[List[str]] =
         parse_dispersions(scen, comp)
     typer.echo(f"{scenario or 'default scenario'}: valid ({len(scen.parachutes)} parachutes, {len(scen.sequence)} events, "
                f"{len(comp.index)} numeric parameters)")
+    given = {s.split("=", 1)[0].strip() for s in set_ or []}
+    left = [p for p in scen.placeholders or [] if p not in given]
+    if left:
+        typer.echo(f"warning: {len(left)} placeholder value(s), not measured nor given: {', '.join(left)} "
+                   "(set them, e.g. airdrop import ... --vehicle FILE, and drop them from placeholders:)", err=True)
+        if strict:
+            raise typer.Exit(2)
 
 
 @app.command()
@@ -114,13 +126,19 @@ def params(scenario: Optional[Path] = ScenarioArg, set_: Optional[List[str]] = S
 
 @app.command("import")
 def import_(
-    kind: str = typer.Argument(..., help="avaps | altus-metrum | cats | eoss | wyoming | era5"),
+    kind: str = typer.Argument(..., help="avaps | dropsonde-nc | altus-metrum | cats | eoss | wyoming | era5"),
     file: Path = typer.Argument(..., help="The source file (CATS: the flight CSV; give the GNSS CSV with --gnss)."),
     out: Path = OutOpt,
     gnss: Optional[Path] = typer.Option(None, "--gnss", help="CATS GNSS CSV."),
     latitude: Optional[float] = typer.Option(None, "--latitude", help="ERA5: latitude, deg."),
     longitude: Optional[float] = typer.Option(None, "--longitude", help="ERA5: longitude, deg."),
     time: Optional[str] = typer.Option(None, "--time", help="ERA5: ISO time, e.g. 2023-10-13T12:00."),
+    vehicle: Optional[Path] = typer.Option(None, "--vehicle", help="Rockets: vehicle description YAML (mass_kg, "
+                                           "drogue/main cd and size, main.deploy_agl_m, ground_altitude_m, ...)."),
+    set_: Optional[List[str]] = typer.Option(None, "--set", help="Rockets: KEY=VALUE on the vehicle description, "
+                                             "e.g. mass_kg=9.2 or main.deploy_agl_m=457 (repeatable)."),
+    atmosphere: Optional[Path] = typer.Option(None, "--atmosphere", help="Rockets: the day's atmosphere.csv "
+                                              "(from import era5/wyoming) for geometric heights and the scenario."),
     overwrite: bool = OverwriteOpt,
 ) -> None:
     """Read a flight log, dropsonde or weather file into measured.parquet, atmosphere.csv, wind.csv and scenario.yaml."""
@@ -129,9 +147,15 @@ def import_(
 
     if kind not in KINDS:
         raise InputError(f"import: unknown kind '{kind}' (allowed: {', '.join(KINDS)})")
+    from .scenario.overrides import parse_overrides
+
     summary = run_import(kind, file, out, gnss=gnss, latitude_deg=latitude, longitude_deg=longitude, time=time,
+                         vehicle=vehicle, sets=parse_overrides(set_) or None, atmosphere=atmosphere,
                          overwrite=overwrite)
     _echo_json(summary)
+    if summary.get("placeholders"):
+        typer.echo(f"placeholders in scenario.yaml (not in the data, not given): {', '.join(summary['placeholders'])}",
+                   err=True)
 
 
 @app.command()

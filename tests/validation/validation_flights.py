@@ -83,6 +83,7 @@ GENESIS_FILE = DATA / "rocketry_genesis_2023" / "flight_data_faraday.csv"
 GENESIS_GNSS = DATA / "rocketry_genesis_2023" / "gnss_faraday.csv"
 ERA5_FILE = DATA / "era5_euroc_2023" / "euroc_2023_all_windows.nc"
 PROMETHEUS_FILE = DATA / "rocketry_prometheus_2022" / "2022-06-24-serial-6583-flight-0003-TeleMega.csv"
+VEHICLES = DATA.parent / "vehicles"  # the teams' vehicle descriptions (the logs hold none)
 FILES = (SONDE_FILE, GENESIS_FILE, GENESIS_GNSS, ERA5_FILE, PROMETHEUS_FILE)
 
 # The teams' drag areas (validation/data/README.md), m2
@@ -442,7 +443,8 @@ def genesis(work: Path) -> dict:
     """Genesis (EuRoC 2023): CATS log, ERA5 weather; staged drogue / main."""
     t_start = time.perf_counter()
     out = Path(work) / "genesis"
-    summary = run_import("cats", GENESIS_FILE, out, gnss=GENESIS_GNSS, overwrite=True)
+    summary = run_import("cats", GENESIS_FILE, out, gnss=GENESIS_GNSS, vehicle=VEHICLES / "genesis.yaml",
+                         overwrite=True)
     pad = summary["pad"]
     era = run_import("era5", ERA5_FILE, out / "era5", latitude_deg=pad["latitude_deg"],
                      longitude_deg=pad["longitude_deg"], time=GENESIS_UTC, overwrite=True)
@@ -512,7 +514,7 @@ def prometheus(work: Path) -> dict:
     staged drogue / main and the main's opening transient with an identified fill time."""
     t_start = time.perf_counter()
     out = Path(work) / "prometheus"
-    summary = run_import("altus-metrum", PROMETHEUS_FILE, out, overwrite=True)
+    summary = run_import("altus-metrum", PROMETHEUS_FILE, out, vehicle=VEHICLES / "prometheus.yaml", overwrite=True)
     scen_path = out / "scenario.yaml"
     scen = load_scenario(scen_path)[0]
     ground = scen.environment.ground_altitude_m

@@ -6,11 +6,18 @@ Columns used: ``time`` (s from launch), ``state_name`` (boost/fast/coast/drogue/
 ``longitude``, a *second* ``altitude`` column (GPS, m MSL), ``nsat``. ``temperature`` is the
 board's, not the air's, and is not used.
 
+``acceleration`` is the axial accelerometer less its reading on the pad (m/s2; 0 at rest):
+``accel_axial_mps2`` = acceleration + g0 is the specific force along the body axis, as an
+accelerometer reads it (+1 g standing on the pad). ``accel_x/y/z`` (m/s2), when the log holds
+them (not all zero), give the magnitude ``accel_mps2``. The accelerometer and the barometer are
+read in the same sensor record, so their samples share the record's ``time``: no alignment is
+needed beyond the shift to apogee.
+
 The log interleaves sensor and GPS records: a GPS row repeats the last sensor values at a later
 time stamp. Such repeated records (identical sensor values) are dropped and counted.
 
-Defaults describe Prometheus (Spaceport America Cup, 2022-06-24), the flight this format was
-built for; another rocket's values go in ``vehicle=`` / ``ground_msl_m=``.
+The log holds no vehicle: mass and parachutes come from ``--vehicle FILE`` / ``--set`` or are
+written as placeholders; the pad elevation is the GPS's on the pad unless the description gives it.
 """
 
 from __future__ import annotations
@@ -21,26 +28,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..core.atmosphere import us76_state
 from ..errors import InputError
 from . import common as c
-from .rocket import Vehicle, descent, gps_fixes
+from .rocket import descent, frozen_gnss, gps_fixes
+from .vehicle import VehicleSpec
 
 EXPECTED = ("an Altus Metrum CSV (header '#version,serial,flight,...' with columns time, state_name, "
             "pressure, altitude, height, latitude, longitude and a second altitude for GPS)")
 MIN_SATELLITES = 4
-PROMETHEUS_GROUND_MSL_M = 1401.0  # the team's pad elevation (the GPS reads ~1394 m there)
-PROMETHEUS_PAD = (32.93951, -106.91143)
-# 24 in drogue (Cd 1.6) and 72 in main (Cd 2.2): areas pi*D^2/4 reproduce the team's Cd*S.
-PROMETHEUS = Vehicle(
-    mass_kg=16.9, drogue_cd=1.6, drogue_area_m2=0.467 / 1.6, main_cd=2.2, main_area_m2=5.78 / 2.2,
-    main_deploy_agl_m=457.0,
-    inertia_kgm2=[0.5 * 16.9 * 0.0775 ** 2, 16.9 * 3.0 ** 2 / 12, 16.9 * 3.0 ** 2 / 12],
-    reference_area_m2=round(math.pi * 0.0775 ** 2, 5),
-    notes=["Prometheus (team values): 16.9 kg in descent; drogue 24 in, Cd 1.6 (Cd*S 0.467 m2);",
-           "main 72 in, Cd 2.2 (Cd*S 5.78 m2) at 457 m above the pad.",
-           "inertia_kgm2 / reference_area_m2: a 3 m, 155 mm tube of that mass (plausible, not measured);",
-           "body cd 0: the parachute Cd*S carry all the drag."])
 SENSOR_COLS = ("pressure", "height", "speed", "acceleration")
+IMU_COLS = ("accel_x", "accel_y", "accel_z")
 
 
 def _read(path: Path) -> tuple[pd.DataFrame, int]:
@@ -71,18 +69,21 @@ def _read(path: Path) -> tuple[pd.DataFrame, int]:
     return df, len(lines) - 1
 
 
-def run(file: Path, out: Path, *, overwrite: bool = False, vehicle: Vehicle = PROMETHEUS,
-        ground_msl_m: float = PROMETHEUS_GROUND_MSL_M, pad: tuple | None = None) -> dict:
+def run(file: Path, out: Path, *, overwrite: bool = False, spec: VehicleSpec | None = None, day_atm=None,
+        atmosphere: dict | None = None, atmosphere_table=None) -> dict:
     """Import an Altus Metrum flight: measured.parquet (apogee to touchdown) and scenario.yaml.
 
-    ``altitude_m`` = pad elevation + barometric ``height``; ``gps_altitude_m`` is kept beside it.
+    ``altitude_m`` is geometric: the logged pressure through the day's atmosphere (``day_atm``,
+    else US76 shifted by the temperature the GPS/pressure pair implies, else US76), anchored at
+    the pad; ``altitude_baro_m`` = pad + barometric ``height``; ``gps_altitude_m`` beside them.
     Time zero is the first row in the ``drogue`` state (the computer's apogee detection).
     """
+    spec = spec or VehicleSpec()
     file = Path(file)
     df, n = _read(file)
     dropped = {"garbage": int(n - len(df))}  # blank lines, rows with too many fields
     t = c.numeric(df["time"])
-    sensors = {k: c.numeric(df[k]) if k in df else np.full(len(df), np.nan) for k in SENSOR_COLS}
+    sensors = {k: c.numeric(df[k]) if k in df else np.full(len(df), np.nan) for k in SENSOR_COLS + IMU_COLS}
     h = sensors["height"]
     state = df["state_name"].astype(str).str.strip().str.lower().to_numpy()
     bad = np.isfinite(t) & (~np.isfinite(h) | (np.abs(h) > 1.0e5))
@@ -114,25 +115,69 @@ def run(file: Path, out: Path, *, overwrite: bool = False, vehicle: Vehicle = PR
     keep = keep[~landed_state]
 
     pre = ok & (t <= 0)
-    if pad is None:
-        pad = (float(lat[np.flatnonzero(pre)[-1]]), float(lon[np.flatnonzero(pre)[-1]])) if pre.any() \
-            else PROMETHEUS_PAD
-    fixes = gps_fixes(t[ok & (t > 0)], lat[ok & (t > 0)], lon[ok & (t > 0)], galt[ok & (t > 0)])
-    stage = np.where(state == "main", "main", "drogue")
+    if pre.any():
+        pad = (float(lat[np.flatnonzero(pre)[-1]]), float(lon[np.flatnonzero(pre)[-1]]))
+        pad_source = "last GPS fix before launch"
+    elif ok.any():
+        pad = (float(lat[np.flatnonzero(ok)[0]]), float(lon[np.flatnonzero(ok)[0]]))
+        pad_source = "first GPS fix (none before launch)"
+    else:
+        raise InputError(f"{file}: no GPS fix with >= {MIN_SATELLITES} satellites: expected {EXPECTED}")
+    post = np.flatnonzero(ok & (t > 0))
+    order = np.argsort(t[keep])
+    frozen = np.zeros(t.size, bool)
+    frozen[post] = frozen_gnss(t[post], lat[post], lon[post], t[keep][order], h[keep][order])
+    use = ok & (t > 0) & ~frozen
+    fixes = gps_fixes(t[use], lat[use], lon[use], galt[use])
     gps_alt_rows = np.interp(t, fixes["t"], fixes["alt"]) if len(fixes) else np.full(len(t), np.nan)
+    placeholders = []
+    pad_gps = np.flatnonzero((t <= 0) & ok & np.isfinite(galt))
+    if spec.ground_altitude_m is not None:
+        ground, ground_source = float(spec.ground_altitude_m), "vehicle description"
+    elif pad_gps.size:
+        ground, ground_source = round(float(np.median(galt[pad_gps])), 1), "median GPS altitude on the pad"
+    else:
+        ground, ground_source = 0.0, "PLACEHOLDER (no GPS altitude on the pad)"
+        placeholders.append("environment.ground_altitude_m")
+    check = _gps_check(t, h, galt, fixes, t_apogee, ground, sensors["pressure"])
+    if day_atm is None and check.get("us76_temperature_offset_estimate_k") is not None:
+        off = float(check["us76_temperature_offset_estimate_k"])
+        day_atm, atmosphere = us76_state(off), {"model": "us76", "temperature_offset_k": off}
+        atm_source = f"US76 {off:+.1f} K (the layer temperature the GPS height and the pressure imply)"
+    else:
+        atm_source = "given atmosphere table" if day_atm is not None else "US76 (no GPS check possible)"
+    stage = np.where(state == "main", "main", "drogue")
     extra = {"pressure_pa": sensors["pressure"], "v_up_log_mps": sensors["speed"],
              "gps_altitude_m": np.where((t >= fixes["t"].min()) & (t <= fixes["t"].max()), gps_alt_rows, np.nan)
              if len(fixes) else gps_alt_rows}
+    accel_info = "none (no acceleration column)"
+    if np.isfinite(sensors["acceleration"]).any():
+        extra["accel_axial_mps2"] = sensors["acceleration"] + c.G0_MPS2
+        imu = np.column_stack([sensors[k] for k in IMU_COLS])
+        if np.nanmax(np.abs(imu), initial=0.0) > 0.5:  # all-zero columns: the IMU was not logged
+            extra["accel_mps2"] = np.sqrt(np.sum(imu ** 2, axis=1))
+            accel_info = "accel_axial_mps2 = acceleration + g0; accel_mps2 = |accel_x, accel_y, accel_z|"
+        else:
+            accel_info = ("accel_axial_mps2 = acceleration + g0; accel_x/y/z are all zero in this log, so no "
+                          "accel_mps2 (magnitude)")
     header = [f"Imported by `airdrop import altus-metrum` from {file.name}.",
               f"Time zero is apogee ({apogee_source}), where the drogue opens."]
-    assumptions = [f"pad elevation {ground_msl_m:g} m MSL (team value); altitude_m = pad + barometric height"]
+    assumptions = [f"pad elevation {ground:g} m MSL ({ground_source})",
+                   f"pad position: {pad_source}", f"day's atmosphere for geometric heights: {atm_source}"]
     summary = descent(file, "altus-metrum", t=t[keep], agl=h[keep], t_apogee=t_apogee,
-                      ground_msl_m=ground_msl_m, pad=pad, fixes=fixes, vehicle=vehicle, rows_read=n,
-                      dropped=dropped, reordered=reordered, stage=stage[keep],
+                      ground_msl_m=ground, pad=pad, fixes=fixes, spec=spec, rows_read=n,
+                      dropped=dropped, reordered=reordered, placeholders=placeholders, day_atm=day_atm,
+                      atmosphere=atmosphere, atmosphere_table=atmosphere_table, pressure=sensors["pressure"][keep], stage=stage[keep],
                       extra={k: v[keep] for k, v in extra.items()}, slope_window_s=0.5,
                       header=header, assumptions=assumptions, out=out, overwrite=overwrite)
-    summary.update(_gps_check(t, h, galt, fixes, t_apogee, ground_msl_m, sensors["pressure"]))
+    summary.update(check)
     summary["pad"] = {"latitude_deg": pad[0], "longitude_deg": pad[1]}
+    summary["gps_rows_frozen"] = int(frozen.sum())
+    pad_rows = np.flatnonzero((t < 0) & np.isfinite(sensors["acceleration"]))
+    summary["accelerometer"] = {
+        "columns": accel_info, "time_alignment": "same sensor record as the barometer (shared time stamp)",
+        "axial_on_pad_mps2": c.finite_round(np.median(sensors["acceleration"][pad_rows]) + c.G0_MPS2, 3)
+        if pad_rows.size else None}
     if "pad_dist" in df:
         pd_m = c.numeric(df["pad_dist"])[keep]
         summary["log_pad_dist_at_end_m"] = c.finite_round(pd_m[np.isfinite(pd_m)][-1], 1) \

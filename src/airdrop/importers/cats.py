@@ -1,17 +1,18 @@
 """CATS flight computer logs (CSV export): flight data plus a separate GNSS file.
 
 Flight data: ``ts`` (s from liftoff), ``filtered_altitude_AGL`` (m above the pad, the computer's
-barometric Kalman estimate), ``filtered_acceleration`` (m/s2; reads 0 in descent). GNSS file:
+barometric Kalman estimate), ``filtered_acceleration`` (m/s2, the filter's vertical acceleration,
+not an accelerometer reading: it reads 0 in descent; kept as ``accel_filtered_mps2``). GNSS file:
 ``ts``, ``latitude``, ``longitude`` (deg), ``satellites``. The GNSS receiver may repeat the
-pre-launch fix for a while after liftoff before it has a new one (stale rows, dropped).
+pre-launch fix for a while after liftoff before it has a new one (stale rows), or freeze on a
+position later (frozen rows): both are marked missing, never interpolated across.
 
-Defaults describe Genesis (Faraday Rocketry UPV, EuRoC 2023), the rocket this format was
-built for; another rocket's values go in ``vehicle=`` / ``ground_msl_m=``.
+The log says nothing about the vehicle nor about the pad's elevation (its heights are above the
+pad): they come from ``--vehicle FILE`` / ``--set`` or are written as placeholders.
 """
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -19,26 +20,38 @@ import pandas as pd
 
 from ..errors import InputError
 from . import common as c
-from .rocket import Vehicle, descent, gps_fixes
+from .rocket import descent, frozen_gnss, gps_fixes
+from .vehicle import VehicleSpec
 
 EXPECTED = "a CATS flight-data CSV with columns ts, filtered_altitude_AGL"
 EXPECTED_GNSS = "a CATS GNSS CSV with columns ts, latitude, longitude, satellites"
 MIN_SATELLITES = 4  # fewer cannot give a 3-D fix
+HEIGHT_NAMES = ("filtered_altitude_AGL", "altitude_AGL", "height_AGL")  # first found is used
 
-# Pad elevation: the CATS altitude is above the pad and the log has no absolute reference.
-# 160 m MSL is the launch-site elevation used by RocketPy's Genesis example
-# (docs/examples/genesis_flight_sim.ipynb: 39.38895 N, 8.28837 W, 160 m), the source of this log.
-GENESIS_GROUND_MSL_M = 160.0
-GENESIS = Vehicle(
-    mass_kg=9.214, drogue_cd=1.5, drogue_area_m2=0.285 / 1.5, main_cd=1.5, main_area_m2=1.1 / 1.5,
-    main_deploy_agl_m=870.0,
-    inertia_kgm2=[0.5 * 9.214 * 0.047 ** 2, 9.214 * 2.6 ** 2 / 12, 9.214 * 2.6 ** 2 / 12],
-    reference_area_m2=round(math.pi * 0.047 ** 2, 5),
-    notes=["Genesis (team values): 9.214 kg in descent (motor casing mass may be missing).",
-           "Parachute Cd*S from the team: drogue 0.285 m2, main 1.1 m2; only the product is known,",
-           "so cd = 1.5 is an assumed split (area_m2 = Cd*S / 1.5).",
-           "inertia_kgm2: a 2.6 m, 94 mm tube of that mass (plausible values, not measured);",
-           "body cd 0: the parachute Cd*S carry all the drag."])
+
+def _columns_of(path: Path) -> set[str]:
+    try:
+        first = c.read_text(path, EXPECTED).splitlines()[0]
+    except InputError:
+        return set()
+    return {c.normalise_name(k) for k in first.split(",")}
+
+
+def _which_file(file: Path, gnss: Path | None) -> tuple[Path, Path, str | None]:
+    """The flight-data and GNSS files, whichever order the user gave them in."""
+    cols = _columns_of(file)
+    is_gnss = {"latitude", "longitude"} <= cols and not any(c.normalise_name(h) in cols for h in HEIGHT_NAMES)
+    if gnss is None:
+        if is_gnss:
+            raise InputError(f"{file}: this is the CATS GNSS export; give the flight-data CSV (columns ts, "
+                             f"filtered_altitude_AGL) as FILE and this one with --gnss")
+        raise InputError(f"{file}: the cats importer needs --gnss FILE ({EXPECTED_GNSS}; the CATS export's "
+                         "GNSS CSV beside the flight-data CSV)")
+    if is_gnss and Path(gnss).is_file():
+        gcols = _columns_of(Path(gnss))
+        if any(c.normalise_name(h) in gcols for h in HEIGHT_NAMES):
+            return Path(gnss), Path(file), "FILE and --gnss were swapped (FILE is the GNSS export): taken the other way round"
+    return Path(file), Path(gnss), None
 
 
 def _read(path: Path, what: str, needed: tuple[str, ...]) -> tuple[pd.DataFrame, dict]:
@@ -56,30 +69,31 @@ def _read(path: Path, what: str, needed: tuple[str, ...]) -> tuple[pd.DataFrame,
     return df, {n: cols[c.normalise_name(n)] for n in needed}
 
 
-def run(file: Path, out: Path, *, gnss: Path | None, overwrite: bool = False,
-        vehicle: Vehicle = GENESIS, ground_msl_m: float = GENESIS_GROUND_MSL_M) -> dict:
+def run(file: Path, out: Path, *, gnss: Path | None, spec: VehicleSpec | None = None, day_atm=None,
+        atmosphere: dict | None = None, atmosphere_table=None, overwrite: bool = False) -> dict:
     """Import a CATS flight: measured.parquet (apogee to touchdown) and scenario.yaml.
 
     Parameters
     ----------
     file : Path
-        Flight-data CSV.
+        Flight-data CSV (the GNSS CSV is recognised if the two are swapped).
     gnss : Path
         The GNSS CSV of the same flight (required).
-    vehicle : Vehicle
-        Descent vehicle (default: Genesis).
-    ground_msl_m : float
-        Pad elevation (m MSL).
+    spec : VehicleSpec, optional
+        The user's vehicle description (``--vehicle`` / ``--set``); what it lacks is a placeholder.
+    day_atm, atmosphere : optional
+        The day's atmosphere (core state) for geometric heights and its scenario block.
     """
-    file = Path(file)
-    if gnss is None:
-        raise InputError(f"{file}: the cats importer needs --gnss FILE ({EXPECTED_GNSS})")
-    gnss = Path(gnss)
-    df, col = _read(file, EXPECTED, ("ts", "filtered_altitude_AGL"))
+    spec = spec or VehicleSpec()
+    file, gnss, swapped = _which_file(Path(file), gnss)
+    height_col = next((h for h in HEIGHT_NAMES if c.normalise_name(h) in _columns_of(file)), HEIGHT_NAMES[0])
+    df, col = _read(file, EXPECTED, ("ts", height_col))
     g, gcol = _read(gnss, EXPECTED_GNSS, ("ts", "latitude", "longitude", "satellites"))
     n = len(df)
     t = c.numeric(df[col["ts"]])
-    h = c.numeric(df[col["filtered_altitude_AGL"]])
+    h = c.numeric(df[col[height_col]])
+    norm = {c.normalise_name(k): k for k in df.columns}
+    acc = c.numeric(df[norm["filteredacceleration"]]) if "filteredacceleration" in norm else None
     bad = ~np.isfinite(h) | (np.abs(h) > 2.0e5)
     dropped = {"garbage": int((bad & np.isfinite(t)).sum())}
     t = np.where(bad, np.nan, t)  # a row without a usable height is dropped with the bad times
@@ -107,23 +121,36 @@ def run(file: Path, out: Path, *, gnss: Path | None, overwrite: bool = False,
     else:
         raise InputError(f"{gnss}: no usable GNSS fix (>= {MIN_SATELLITES} satellites): expected {EXPECTED_GNSS}")
     stale = ok & (gt > 0) & (glat == pad[0]) & (glon == pad[1])
-    fixes = gps_fixes(gt[ok & ~stale & (gt > 0)], glat[ok & ~stale & (gt > 0)], glon[ok & ~stale & (gt > 0)])
+    frozen = np.zeros(gt.size, bool)
+    after = np.flatnonzero(ok & ~stale & (gt > 0))
+    frozen[after] = frozen_gnss(gt[after], glat[after], glon[after], t, h)
+    use = ok & ~stale & ~frozen & (gt > 0)
+    fixes = gps_fixes(gt[use], glat[use], glon[use])
+    placeholders = []
+    ground = spec.ground_altitude_m
+    if ground is None:
+        ground = 0.0
+        placeholders.append("environment.ground_altitude_m")
     header = [f"Imported by `airdrop import cats` from {file.name} and {gnss.name}.",
               "Time zero is apogee (highest filtered altitude), where the drogue opens."]
-    if vehicle is GENESIS:
-        header += ["Weather of the Genesis flight (2023-10-12, ~13:00 UTC per RocketPy's example):",
-                   "  airdrop import era5 euroc_2023_all_windows.nc --latitude 39.3899 --longitude -8.2897 \\",
-                   "    --time 2023-10-12T13:00:00Z --out <dir>   then point environment at its tables."]
-    assumptions = [f"pad elevation {ground_msl_m:g} m MSL (the CATS altitude is above the pad; value from "
-                   "RocketPy's Genesis example, not measured by the log)",
+    assumptions = [f"pad elevation {ground:g} m MSL " + ("(vehicle description)" if spec.ground_altitude_m is not None
+                                                         else "(PLACEHOLDER: the CATS altitude is above the pad)"),
                    f"pad position: {pad_source}",
-                   "stage from the main deploy altitude (the CATS CSV has no state column)"]
-    summary = descent(file, "cats", t=t, agl=h, t_apogee=t_apogee, ground_msl_m=ground_msl_m, pad=pad,
-                      fixes=fixes, vehicle=vehicle, rows_read=n, dropped=dropped, reordered=reordered,
+                   "the CATS height is taken as a standard-atmosphere pressure altitude above the pad "
+                   "(the CSV has no pressure column)"]
+    if swapped:
+        assumptions.append(swapped)
+    extra = {} if acc is None else {"accel_filtered_mps2": acc[keep]}
+    summary = descent(file, "cats", t=t, agl=h, t_apogee=t_apogee, ground_msl_m=ground, pad=pad,
+                      fixes=fixes, spec=spec, rows_read=n, dropped=dropped, reordered=reordered,
+                      placeholders=placeholders, day_atm=day_atm, atmosphere=atmosphere, atmosphere_table=atmosphere_table, extra=extra,
                       slope_window_s=2.0, header=header, assumptions=assumptions,
                       out=out, overwrite=overwrite)
     summary.update({"gnss_file": str(gnss), "gnss_rows_read": int(len(g)),
-                    "gnss_rows_stale": int(stale.sum()), "gnss_rows_no_fix": int((~ok).sum()),
+                    "gnss_rows_stale": int(stale.sum()), "gnss_rows_frozen": int(frozen.sum()),
+                    "gnss_rows_no_fix": int((~ok).sum()),
                     "first_fix_after_liftoff_s": c.finite_round(fixes["t"].iloc[0], 2) if len(fixes) else None,
-                    "pad": {"latitude_deg": pad[0], "longitude_deg": pad[1]}})
+                    "pad": {"latitude_deg": pad[0], "longitude_deg": pad[1]},
+                    "accelerometer": "none: filtered_acceleration is the filter's vertical acceleration "
+                                     "(kept as accel_filtered_mps2; reads 0 in descent)"})
     return summary

@@ -1,9 +1,19 @@
-"""ERA5 reanalysis on pressure levels (netCDF3, as written by the CDS ``grib_to_netcdf``).
+"""ERA5 reanalysis on pressure levels: netCDF3, netCDF4/HDF5 (as delivered since late 2024), GRIB.
 
-Variables ``z`` (geopotential, m2/s2), ``t`` (K), ``u`` / ``v`` (m/s) on (time, level, latitude,
-longitude), packed as int16 with ``scale_factor`` / ``add_offset`` / ``_FillValue``; ``level`` in
-hPa, ``time`` in hours since 1900-01-01. The profile at one place and time is interpolated
-bilinearly in latitude/longitude and linearly in time between the two bracketing hours.
+Two netCDF layouts are read:
+
+* netCDF3 from the old CDS ``grib_to_netcdf``: variables ``z`` (geopotential, m2/s2), ``t`` (K),
+  ``u`` / ``v`` (m/s) on (``time``, ``level``, ``latitude``, ``longitude``), packed as int16 with
+  ``scale_factor`` / ``add_offset`` / ``_FillValue``; ``time`` in hours since 1900-01-01.
+* netCDF4/HDF5 from the new CDS (cfgrib-converted): the same variables on (``valid_time``,
+  ``pressure_level``, ``latitude``, ``longitude``), float32 with NaN fill, ``valid_time`` in
+  seconds since 1970-01-01, plus ``number`` (ensemble member) and ``expver`` (per time). Read with
+  h5py (the ``era5`` extra: ``pip install airdrop[era5]``).
+
+GRIB is read through cfgrib when it is installed; otherwise the error says how to convert.
+:func:`load_field` reads a file once; :func:`profile_at` gives the vertical profile at any
+place and time of it (bilinear in latitude/longitude, linear in time between the two bracketing
+hours, so an hour on the file is its own field).
 
 Altitude is z / g0 with g0 = 9.80665 m/s2: the **geopotential height**, which differs from the
 geometric altitude by about +0.3 % at 10 km (h = R z_g / (R - z_g)) - small against the table's
@@ -12,7 +22,9 @@ spacing, and the convention of the upper-air community.
 
 from __future__ import annotations
 
-from datetime import UTC, datetime
+import re
+from dataclasses import dataclass, field
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 import numpy as np
@@ -21,26 +33,212 @@ import pandas as pd
 from ..errors import InputError
 from . import common as c
 
-EXPECTED = "an ERA5 pressure-level netCDF3 file (variables z, t, u, v on time, level, latitude, longitude)"
+EXPECTED = ("an ERA5 pressure-level file (netCDF3 or netCDF4 with variables z, t, u, v on time/valid_time, "
+            "level/pressure_level, latitude, longitude; or GRIB with cfgrib installed)")
 MAX_BRACKET_H = 1.0 + 1e-6  # ERA5 is hourly: refuse to interpolate across a hole in the file
-EPOCH = datetime(1900, 1, 1, tzinfo=UTC)
+EPOCH = datetime(1970, 1, 1, tzinfo=UTC)
+VARS = ("z", "t", "u", "v")
+TIME_NAMES = ("valid_time", "time")
+LEVEL_NAMES = ("pressure_level", "level", "isobaricInhPa")
+GRIB_HELP = ("install cfgrib (pip install cfgrib) to read GRIB, or convert it to netCDF: "
+             "`grib_to_netcdf -o era5.nc era5.grib` (ecCodes) or `cdo -f nc copy era5.grib era5.nc`")
 
 
-def _time_hours(time: str) -> tuple[float, datetime]:
+@dataclass
+class Era5Field:
+    """One ERA5 file in memory: coordinates and the unpacked 4-D fields (time, level, lat, lon).
+
+    ``time_s`` is in seconds since 1970-01-01 UTC; ``level_hpa`` in hPa; z in m2/s2, t in K,
+    u / v in m/s; NaN marks missing values.
+    """
+
+    path: Path
+    layout: str
+    time_s: np.ndarray
+    level_hpa: np.ndarray
+    latitude: np.ndarray
+    longitude: np.ndarray
+    data: dict = field(default_factory=dict)
+    expver: list | None = None
+
+
+def _parse_time(time: str) -> datetime:
     try:
         dt = datetime.fromisoformat(time.strip().replace("Z", "+00:00"))
     except (ValueError, AttributeError):
         raise InputError(f"--time {time!r}: not an ISO 8601 date-time (e.g. 2023-10-12T13:00:00Z)") from None
     if dt.tzinfo is None:
         dt = dt.replace(tzinfo=UTC)  # ERA5 times are UTC
-    dt = dt.astimezone(UTC)
-    return (dt - EPOCH).total_seconds() / 3600.0, dt
+    return dt.astimezone(UTC)
 
 
-def _read(path: Path) -> dict:
-    """Open the file and return the unpacked coordinate and data arrays."""
+def _time_to_epoch_s(path: Path, values: np.ndarray, units: str) -> np.ndarray:
+    """CF time values ('<unit> since <date>') to seconds since 1970-01-01 UTC."""
+    m = re.match(r"\s*(seconds|second|s|minutes|minute|hours|hour|h|days|day)\s+since\s+(\S+)(?:[ T](\S+))?", units)
+    if not m:
+        raise InputError(f"{path}: time units {units!r}: expected '<seconds|hours|days> since <date>'")
+    scale = {"s": 1, "second": 1, "seconds": 1, "minute": 60, "minutes": 60, "h": 3600, "hour": 3600,
+             "hours": 3600, "day": 86400, "days": 86400}[m.group(1)]
+    try:
+        origin = datetime.fromisoformat(m.group(2) + ("T" + m.group(3).rstrip("Z") if m.group(3) else ""))
+    except ValueError:
+        raise InputError(f"{path}: time units {units!r}: unreadable reference date") from None
+    origin = origin.replace(tzinfo=UTC) if origin.tzinfo is None else origin.astimezone(UTC)
+    return np.asarray(values, float) * scale + (origin - EPOCH).total_seconds()
+
+
+def _first(names, available, path: Path, what: str) -> str:
+    hit = next((n for n in names if n in available), None)
+    if hit is None:
+        raise InputError(f"{path}: no {what} variable ({' or '.join(names)}): expected {EXPECTED}")
+    return hit
+
+
+def _check_dims(path: Path, name: str, dims: tuple, tname: str, lname: str) -> tuple[int, ...]:
+    """Axes order (time, level, lat, lon) of a variable; size-1 extra axes (number) are squeezed."""
+    want = (tname, lname, "latitude", "longitude")
+    core = tuple(d for d in dims if d in want)
+    if sorted(core) != sorted(want):
+        raise InputError(f"{path}: {name} has dimensions {dims}: expected ({', '.join(want)})")
+    return tuple(dims.index(d) for d in want)
+
+
+def _read_nc3(path: Path) -> Era5Field:
     from scipy.io import netcdf_file
 
+    try:
+        f = netcdf_file(path, "r", mmap=False)
+    except Exception as exc:  # noqa: BLE001  truncated or corrupt header
+        raise InputError(f"{path}: unreadable netCDF3 ({exc.__class__.__name__}: {str(exc)[:120]}): "
+                         f"expected {EXPECTED}") from None
+    try:
+        names = set(f.variables)
+        tname = _first(TIME_NAMES, names, path, "time")
+        lname = _first(LEVEL_NAMES, names, path, "pressure-level")
+        missing = [k for k in VARS + ("latitude", "longitude") if k not in names]
+        if missing:
+            raise InputError(f"{path}: no variable(s) {', '.join(missing)}: expected {EXPECTED}")
+        tv = f.variables[tname]
+        units = tv.units.decode() if hasattr(tv, "units") else ""
+        fld = Era5Field(path, "netCDF3", _time_to_epoch_s(path, np.array(tv[:], float), units),
+                        np.array(f.variables[lname][:], float), np.array(f.variables["latitude"][:], float),
+                        np.array(f.variables["longitude"][:], float))
+        for k in VARS:
+            var = f.variables[k]
+            order = _check_dims(path, k, tuple(var.dimensions), tname, lname)
+            raw = np.array(var[:])
+            scale, offset = float(getattr(var, "scale_factor", 1.0)), float(getattr(var, "add_offset", 0.0))
+            val = raw.astype(float) * scale + offset
+            for att in ("_FillValue", "missing_value"):
+                if hasattr(var, att):
+                    val[raw == getattr(var, att)] = np.nan
+            fld.data[k] = np.transpose(val, order)
+    except ValueError as exc:  # data section shorter than the header says: truncated file
+        raise InputError(f"{path}: truncated or corrupt data ({str(exc)[:120]}): expected {EXPECTED}") from None
+    finally:
+        f.close()
+    return fld
+
+
+def _attr(obj, name, default=None):
+    v = obj.attrs.get(name, default)
+    if isinstance(v, bytes | np.bytes_):
+        return v.decode()
+    if isinstance(v, np.ndarray) and v.size == 1:
+        return v.item()
+    return v
+
+
+def _read_nc4(path: Path) -> Era5Field:
+    try:
+        import h5py
+    except ImportError:
+        raise InputError(f"{path}: netCDF4/HDF5 needs h5py (pip install airdrop[era5] or pip install h5py), "
+                         "or convert it to netCDF3 with `nccopy -k classic IN OUT`") from None
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise InputError(f"{path}: unreadable netCDF4/HDF5 ({str(exc)[:120]}): expected {EXPECTED}") from None
+    try:
+        names = set(f.keys())
+        tname = _first(TIME_NAMES, names, path, "time")
+        lname = _first(LEVEL_NAMES, names, path, "pressure-level")
+        missing = [k for k in VARS + ("latitude", "longitude") if k not in names]
+        if missing:
+            raise InputError(f"{path}: no variable(s) {', '.join(missing)}: expected {EXPECTED}")
+        tv = f[tname]
+        fld = Era5Field(path, "netCDF4", _time_to_epoch_s(path, tv[()], str(_attr(tv, "units", ""))),
+                        np.asarray(f[lname][()], float), np.asarray(f["latitude"][()], float),
+                        np.asarray(f["longitude"][()], float))
+        dim_names = {}
+        for k in (tname, lname, "latitude", "longitude"):
+            dim_names[k] = k
+        for k in VARS:
+            var = f[k]
+            dims = []
+            for ref in var.attrs.get("DIMENSION_LIST", []):
+                dims.append(f[ref[0]].name.lstrip("/"))
+            if not dims:  # no dimension scales: assume the CDS order
+                dims = [tname, lname, "latitude", "longitude"][-var.ndim:] if var.ndim == 4 else []
+            order = _check_dims(path, k, tuple(dims), tname, lname)
+            val = np.asarray(var[()], float)
+            scale, offset = float(_attr(var, "scale_factor", 1.0)), float(_attr(var, "add_offset", 0.0))
+            fill = _attr(var, "_FillValue")
+            raw = val
+            val = raw * scale + offset
+            if fill is not None and np.isfinite(float(fill)):
+                val[raw == float(fill)] = np.nan
+            extra = [i for i in range(val.ndim) if i not in order]
+            if any(val.shape[i] != 1 for i in extra):
+                raise InputError(f"{path}: {k} has more than one {', '.join(dims[i] for i in extra)} "
+                                 "(an ensemble?): give one member")
+            fld.data[k] = np.transpose(val, list(order) + extra).reshape(val.shape[order[0]], val.shape[order[1]],
+                                                                        val.shape[order[2]], val.shape[order[3]])
+        if "expver" in names:
+            ev = f["expver"][()]
+            fld.expver = sorted({(x.decode() if isinstance(x, bytes) else str(x)) for x in np.atleast_1d(ev)})
+    except (OSError, KeyError, ValueError) as exc:
+        raise InputError(f"{path}: truncated or corrupt netCDF4 ({exc.__class__.__name__}: {str(exc)[:120]}): "
+                         f"expected {EXPECTED}") from None
+    finally:
+        f.close()
+    return fld
+
+
+def _read_grib(path: Path) -> Era5Field:
+    try:
+        import cfgrib  # noqa: F401
+        import xarray as xr
+    except ImportError:
+        raise InputError(f"{path}: GRIB: {GRIB_HELP}") from None
+    try:
+        ds = xr.open_dataset(path, engine="cfgrib")
+    except Exception as exc:  # noqa: BLE001  cfgrib raises many types
+        raise InputError(f"{path}: unreadable GRIB ({exc.__class__.__name__}: {str(exc)[:120]})") from None
+    tname = _first(TIME_NAMES, set(ds.variables), path, "time")
+    lname = _first(LEVEL_NAMES, set(ds.variables), path, "pressure-level")
+    ts = (np.atleast_1d(ds[tname].values).astype("datetime64[ns]").astype(np.int64) / 1e9).astype(float)
+    fld = Era5Field(path, "GRIB", ts, np.atleast_1d(ds[lname].values).astype(float),
+                    ds["latitude"].values.astype(float), ds["longitude"].values.astype(float))
+    for k in VARS:
+        if k not in ds:
+            raise InputError(f"{path}: no variable {k}: expected {EXPECTED}")
+        da = ds[k]
+        for d in (tname, lname):
+            if d not in da.dims:
+                da = da.expand_dims(d)
+        fld.data[k] = da.transpose(tname, lname, "latitude", "longitude").values.astype(float)
+    return fld
+
+
+def load_field(path: Path) -> Era5Field:
+    """Read an ERA5 pressure-level file (netCDF3, netCDF4/HDF5 or GRIB) into an :class:`Era5Field`.
+
+    Raises
+    ------
+    InputError
+        Missing / empty / unknown file, missing variables or coordinates, bad dimensions.
+    """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: file not found (expected {EXPECTED})")
@@ -48,39 +246,17 @@ def _read(path: Path) -> dict:
         raise InputError(f"{path}: file is empty (expected {EXPECTED})")
     with open(path, "rb") as fh:
         magic = fh.read(4)
-    if magic[:3] != b"CDF":
-        what = "netCDF4/HDF5" if magic == b"\x89HDF" else "not netCDF"
-        raise InputError(f"{path}: {what}: expected {EXPECTED} (convert netCDF4 with `nccopy -k classic`)")
-    try:
-        f = netcdf_file(path, "r", mmap=False)
-    except Exception as exc:  # noqa: BLE001  truncated or corrupt header
-        raise InputError(f"{path}: unreadable netCDF3 ({exc.__class__.__name__}: {str(exc)[:120]}): "
-                         f"expected {EXPECTED}") from None
-    try:
-        missing = [k for k in ("z", "t", "u", "v", "level", "latitude", "longitude", "time") if k not in f.variables]
-        if missing:
-            raise InputError(f"{path}: no variable(s) {', '.join(missing)}: expected {EXPECTED}")
-        out = {k: np.array(f.variables[k][:], dtype=float) for k in ("level", "latitude", "longitude", "time")}
-        units = f.variables["time"].units.decode() if hasattr(f.variables["time"], "units") else ""
-        if not units.startswith("hours since 1900-01-01"):
-            raise InputError(f"{path}: time units {units!r}: expected 'hours since 1900-01-01'")
-        for k in ("z", "t", "u", "v"):
-            var = f.variables[k]
-            if var.dimensions != ("time", "level", "latitude", "longitude"):
-                raise InputError(f"{path}: {k} has dimensions {var.dimensions}: "
-                                 "expected (time, level, latitude, longitude)")
-            raw = np.array(var[:])
-            scale, offset = float(getattr(var, "scale_factor", 1.0)), float(getattr(var, "add_offset", 0.0))
-            val = raw.astype(float) * scale + offset
-            for att in ("_FillValue", "missing_value"):
-                if hasattr(var, att):
-                    val[raw == getattr(var, att)] = np.nan
-            out[k] = val
-    except ValueError as exc:  # data section shorter than the header says: truncated file
-        raise InputError(f"{path}: truncated or corrupt data ({str(exc)[:120]}): expected {EXPECTED}") from None
-    finally:
-        f.close()
-    return out
+    if magic[:3] == b"CDF":
+        return _read_nc3(path)
+    if magic == b"\x89HDF":
+        return _read_nc4(path)
+    if magic == b"GRIB":
+        return _read_grib(path)
+    raise InputError(f"{path}: not netCDF nor GRIB: expected {EXPECTED}")
+
+
+def _utc(ts: float) -> str:
+    return (EPOCH + timedelta(seconds=float(ts))).isoformat()
 
 
 def _weights(axis: np.ndarray, x: float, name: str, flag: str) -> tuple[int, int, float]:
@@ -97,23 +273,44 @@ def _weights(axis: np.ndarray, x: float, name: str, flag: str) -> tuple[int, int
     return int(order[j]), int(order[j + 1]), float(np.clip(w, 0.0, 1.0))
 
 
-def profile(path: Path, latitude_deg: float, longitude_deg: float, time: str) -> tuple[pd.DataFrame, dict]:
-    """The interpolated profile: level (hPa), altitude_m, temperature_k, east_mps, north_mps."""
-    d = _read(path)
-    th, when = _time_hours(time)
-    lon = longitude_deg if d["longitude"].min() < 0 or longitude_deg >= 0 else longitude_deg % 360.0
-    i0, i1, wy = _weights(d["latitude"], latitude_deg, "latitude", "--latitude")
-    j0, j1, wx = _weights(d["longitude"], lon, "longitude", "--longitude")
-    tt = d["time"]
-    if not tt.min() <= th <= tt.max():
-        raise InputError(f"--time {when.isoformat()}: outside the file's times "
-                         f"{(EPOCH + pd.Timedelta(hours=tt.min())).isoformat()} .. "
-                         f"{(EPOCH + pd.Timedelta(hours=tt.max())).isoformat()}")
-    k0, k1, wt = _weights(tt, th, "time", "--time")
-    if abs(tt[k1] - tt[k0]) > MAX_BRACKET_H:
+def profile_at(fld: Era5Field, latitude_deg: float, longitude_deg: float, time: str | datetime
+               ) -> tuple[pd.DataFrame, dict]:
+    """The vertical profile of an ERA5 field at one place and time.
+
+    Parameters
+    ----------
+    fld : Era5Field
+        From :func:`load_field`.
+    latitude_deg, longitude_deg : float
+        The place (deg; longitudes -180..180 or 0..360, whichever the file uses).
+    time : str or datetime
+        ISO 8601 (UTC unless an offset is given) or an aware datetime.
+
+    Returns
+    -------
+    profile : DataFrame
+        One row per pressure level: ``level_hpa``, ``altitude_m`` (geopotential height z/g0, m),
+        ``temperature_k``, ``east_mps``, ``north_mps`` (NaN where the file has no value).
+    info : dict
+        The bracketing times, the time weight and the four grid points used.
+
+    Raises
+    ------
+    InputError
+        Place outside the grid, time outside the file or in a hole of more than an hour.
+    """
+    when = _parse_time(time) if isinstance(time, str) else time.astimezone(UTC)
+    ts = (when - EPOCH).total_seconds()
+    lon = longitude_deg if fld.longitude.min() < 0 or longitude_deg >= 0 else longitude_deg % 360.0
+    i0, i1, wy = _weights(fld.latitude, latitude_deg, "latitude", "--latitude")
+    j0, j1, wx = _weights(fld.longitude, lon, "longitude", "--longitude")
+    tt = fld.time_s
+    if not tt.min() <= ts <= tt.max():
+        raise InputError(f"--time {when.isoformat()}: outside the file's times {_utc(tt.min())} .. {_utc(tt.max())}")
+    k0, k1, wt = _weights(tt, ts, "time", "--time")
+    if abs(tt[k1] - tt[k0]) > MAX_BRACKET_H * 3600.0:
         raise InputError(f"--time {when.isoformat()}: the file has no data within the hour around it "
-                         f"(nearest hours {(EPOCH + pd.Timedelta(hours=tt[k0])).isoformat()} and "
-                         f"{(EPOCH + pd.Timedelta(hours=tt[k1])).isoformat()})")
+                         f"(nearest hours {_utc(tt[k0])} and {_utc(tt[k1])})")
 
     def at(var: np.ndarray) -> np.ndarray:
         def plane(k):
@@ -122,13 +319,20 @@ def profile(path: Path, latitude_deg: float, longitude_deg: float, time: str) ->
                     + wy * ((1 - wx) * g[:, i1, j0] + wx * g[:, i1, j1]))
         return (1 - wt) * plane(k0) + wt * plane(k1)
 
-    prof = pd.DataFrame({"level_hpa": d["level"], "altitude_m": at(d["z"]) / c.G0_MPS2,
+    d = fld.data
+    prof = pd.DataFrame({"level_hpa": fld.level_hpa, "altitude_m": at(d["z"]) / c.G0_MPS2,
                          "temperature_k": at(d["t"]), "east_mps": at(d["u"]), "north_mps": at(d["v"])})
-    info = {"time_utc": when.isoformat(), "bracket_utc": [(EPOCH + pd.Timedelta(hours=tt[k])).isoformat()
-                                                          for k in (k0, k1)],
-            "time_weight": round(wt, 4), "grid_latitudes": [float(d["latitude"][i]) for i in (i0, i1)],
-            "grid_longitudes": [float(d["longitude"][j]) for j in (j0, j1)]}
+    info = {"time_utc": when.isoformat(), "bracket_utc": [_utc(tt[k]) for k in (k0, k1)],
+            "time_weight": round(wt, 4), "grid_latitudes": [float(fld.latitude[i]) for i in (i0, i1)],
+            "grid_longitudes": [float(fld.longitude[j]) for j in (j0, j1)], "layout": fld.layout}
+    if fld.expver:
+        info["expver"] = fld.expver
     return prof, info
+
+
+def profile(path: Path, latitude_deg: float, longitude_deg: float, time: str) -> tuple[pd.DataFrame, dict]:
+    """:func:`profile_at` of one file (read once for this call)."""
+    return profile_at(load_field(path), latitude_deg, longitude_deg, time)
 
 
 def run(file: Path, out: Path, *, latitude_deg: float | None, longitude_deg: float | None,

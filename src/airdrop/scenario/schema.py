@@ -320,6 +320,9 @@ class Scenario(Strict):
     dispersions: dict[str, dict[str, Any]] | None = None
     correlations: list[dict[str, Any]] | None = None
     identification: dict[str, Any] | list[dict[str, Any]] | None = None
+    placeholders: list[str] | None = Field(None, description=(
+        "Dotted paths of values nobody measured or gave (written by `airdrop import` where the source is "
+        "silent); `airdrop validate` warns about each (exit 2 with --strict). Remove a path once its value is real."))
 
     @model_validator(mode="after")
     def _references(self):
