@@ -49,7 +49,7 @@ def _balanced(summary):
 
 def _check_scenario(scn, out: Path):
     """The contract keys, and every referenced file exists relative to the scenario's folder."""
-    assert set(scn) == {"name", "environment", "vehicle", "release", "parachutes", "sequence"}
+    assert set(scn) - {"placeholders"} == {"name", "environment", "vehicle", "release", "parachutes", "sequence"}
     assert set(scn["vehicle"]) == {"mass_kg", "inertia_kgm2", "reference_area_m2", "cd"}
     assert set(scn["release"]) == {"altitude_m", "speed_mps", "flight_path_deg", "heading_deg",
                                    "latitude_deg", "longitude_deg"}

@@ -133,8 +133,13 @@ def run(file: Path, out: Path, *, overwrite: bool = False) -> dict:
                                    "north_mps": c.local_slope(t[a], an, 10.0, 5)}, WIND_BIN_M)
     ground = float(np.median(z[max(end, t.size - 10):])) if td is not None else float(z[end])
     ratio = _m_over_cds(measured, ground)
-    release = c.release_state(z0, v_n[0], v_e[0], 0.0, lat0, lon0)
+    # the payload already falls at burst: the release vertical speed is the record's (one-sided
+    # least-squares slope over the first 2 s of the descent), not 0
+    v_up0 = float(v_up[0]) if np.isfinite(v_up[0]) else 0.0
+    release = c.release_state(z0, v_n[0], v_e[0], v_up0, lat0, lon0)
     scen = _scenario(f"eoss-{file.stem}", ground, release, wind, ratio)
+    scen["placeholders"] = ["parachutes.main.area_m2", "parachutes.main.cd", "vehicle.inertia_kgm2",
+                            "vehicle.mass_kg", "vehicle.reference_area_m2"]
     header = [f"Imported by `airdrop import eoss` from {file.name}.",
               "Time zero is burst (highest GPS altitude); release state from GPS there."]
     notes = {"environment": ["ground_altitude_m: GPS altitude at the landing site (m MSL)."
@@ -146,7 +151,9 @@ def run(file: Path, out: Path, *, overwrite: bool = False) -> dict:
                          "the ground; rho from the measured pressure and the standard-atmosphere temperature).",
                          f"mass_kg {GUESS_MASS_KG:g} is a GUESS; parachute area is set to keep m/(Cd*S) right.",
                          "inertia_kgm2: a plausible guess for a small payload box."],
-             "release": ["Vertical speed at burst taken as 0; horizontal velocity from the GPS ground speed."],
+             "release": ["Vertical speed at burst from the record (slope of the first 2 s of descent);",
+                         "horizontal velocity from the GPS ground speed."],
+             "placeholders": ["PLACEHOLDERS: guesses, not in the log (airdrop validate lists them)."],
              "parachutes": [f"cd {GUESS_CD:g} is a GUESS; area_m2 = mass / (m/(Cd*S) * cd)."]}
     files = c.write_outputs(out, overwrite, measured=measured, wind=wind if len(wind) >= 2 else None,
                             scenario=c.scenario_text(scen, header, notes))
@@ -164,7 +171,8 @@ def run(file: Path, out: Path, *, overwrite: bool = False) -> dict:
         "descent_duration_s": c.finite_round(t[end] - t[i_burst], 1),
         "landing": {"north_m": c.finite_round(north[-1], 1), "east_m": c.finite_round(east[-1], 1)},
         "m_over_cds_kg_per_m2": c.finite_round(ratio, 3), "wind_levels": len(wind),
-        "release": release, "assumptions": [
+        "release": release, "release_v_up_mps": c.finite_round(v_up0, 2),
+        "placeholders": scen["placeholders"], "assumptions": [
             "no atmosphere.csv: no air temperature in the log",
             "wind.csv is the ascent drift, not the wind during the descent",
             f"payload mass {GUESS_MASS_KG:g} kg and parachute cd {GUESS_CD:g} are guesses; "
