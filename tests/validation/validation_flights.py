@@ -33,10 +33,11 @@ Rockets (Genesis, Prometheus)
     atmosphere (checked on the TeleMega: its height column equals Z_std(p) - Z_std(p_pad) with
     p_pad constant to 0.05 %). On a hot day that reads ~5 % low (Genesis: ERA5 is 12-16 K above
     US76; Prometheus: the importer's GPS/pressure estimate is +17 K), which would bias the fall
-    rates by 5 % and the drag areas by 10 %. So the record's heights are converted to geometric
-    altitudes through the same atmosphere the simulation flies (pressure -> altitude in the day's
-    atmosphere, anchored at the pad), and the release altitude and the main-deploy trigger
-    (the altimeter fires at its barometric 870 m / 457 m) are converted the same way.
+    rates by 5 % and the drag areas by 10 %. So the importers write geometric altitudes, converted
+    through the same atmosphere the simulation flies (``airdrop.importers.heights``: pressure ->
+    altitude in the day's atmosphere, anchored at the pad; the barometric height stays in
+    ``height_agl_m`` / ``altitude_baro_m``), and the main-deploy trigger (the altimeter fires at
+    its barometric 870 m / 457 m) the same way; Genesis is imported with ``--atmosphere`` (ERA5).
     Genesis flies ERA5 at 2023-10-12 13:00 UTC (the flight card in RocketPy's
     genesis_flight_sim.ipynb: "October 12th, 2023. Around 14hrs local time"; the data files
     carry no date). Prometheus flies US76 + the importer's temperature-offset estimate, and a
@@ -69,6 +70,7 @@ from airdrop.identify.options import StageSpec
 from airdrop.identify.problem import identify_problem, make_problem
 from airdrop.importers import run_import
 from airdrop.importers.common import local_slope
+from airdrop.importers.heights import PressureAltitude
 from airdrop.scenario import load_scenario
 from airdrop.scenario.compile import (
     compile_scenario,
@@ -91,8 +93,6 @@ TEAM_CDS = {"dropsonde": {"main": 0.61 * 0.09}, "genesis": {"drogue": 0.285, "ma
             "prometheus": {"drogue": 0.467, "main": 5.78}}
 GENESIS_UTC = "2023-10-12T13:00:00Z"
 GENESIS_UTC_SPREAD = ("2023-10-12T12:00:00Z", "2023-10-12T14:00:00Z")  # drift sensitivity to the hour
-GENESIS_BARO_DEPLOY_AGL_M = 870.0  # the altimeter's setting, a barometric height
-PROMETHEUS_BARO_DEPLOY_AGL_M = 457.0
 GA_SMALL = {"population": 16, "generations": 8}  # 1-parameter stages: a coarse global search, then least squares
 
 
@@ -125,21 +125,6 @@ def crossing(t, z, level: float, *others):
 
 def pct(sim, meas) -> float:
     return 100.0 * (float(sim) / float(meas) - 1.0)
-
-
-class PressureAltitude:
-    """Pressure <-> geometric altitude of one model atmosphere, tabulated from the simulator's own
-    ``airdrop.core.atmosphere`` (so the conversion is exactly the atmosphere the flight sees)."""
-
-    def __init__(self, atm: np.ndarray, z_max: float = 20000.0):
-        self.z = np.arange(-500.0, z_max, 1.0)
-        self.lnp = np.log(air_vec(atm, self.z)[1])
-
-    def altitude(self, p):
-        return np.interp(-np.log(np.asarray(p, float)), -self.lnp, self.z)
-
-    def pressure(self, z):
-        return np.exp(np.interp(np.asarray(z, float), self.z, self.lnp))
 
 
 STD = PressureAltitude(us76_state(0.0))
@@ -443,27 +428,23 @@ def genesis(work: Path) -> dict:
     """Genesis (EuRoC 2023): CATS log, ERA5 weather; staged drogue / main."""
     t_start = time.perf_counter()
     out = Path(work) / "genesis"
-    summary = run_import("cats", GENESIS_FILE, out, gnss=GENESIS_GNSS, vehicle=VEHICLES / "genesis.yaml",
-                         overwrite=True)
-    pad = summary["pad"]
+    # the pad's position from a first import, then the day's ERA5 air, then the import that
+    # converts the CATS heights to geometric altitudes through that air (importers.heights)
+    pad = run_import("cats", GENESIS_FILE, out, gnss=GENESIS_GNSS, vehicle=VEHICLES / "genesis.yaml",
+                     overwrite=True)["pad"]
     era = run_import("era5", ERA5_FILE, out / "era5", latitude_deg=pad["latitude_deg"],
                      longitude_deg=pad["longitude_deg"], time=GENESIS_UTC, overwrite=True)
+    summary = run_import("cats", GENESIS_FILE, out, gnss=GENESIS_GNSS, vehicle=VEHICLES / "genesis.yaml",
+                         atmosphere=out / "era5" / "atmosphere.csv", overwrite=True)
     scen_path = out / "scenario.yaml"
     scen = load_scenario(scen_path)[0]
     ground = scen.environment.ground_altitude_m
-    atm_df = pd.read_csv(out / "era5" / "atmosphere.csv")
-    day = PressureAltitude(table_state(atm_df.altitude_m, atm_df.pressure_pa, atm_df.temperature_k))
-    p_pad = float(day.pressure(ground))
-    zstd_pad = float(STD.altitude(p_pad))
-
-    def geometric(h_baro):  # CATS height: standard-atmosphere pressure altitude above the pad (assumed)
-        return day.altitude(STD.pressure(zstd_pad + np.asarray(h_baro, float)))
-
+    p_pad = float(summary["heights"]["p_pad_pa"])
     m = read_measured(out / "measured.parquet")
-    z = geometric(m.height_agl_m.to_numpy())
+    z = m.altitude_m.to_numpy()  # geometric (the importer's conversion); height_agl_m stays barometric
     data = pd.DataFrame({"time_s": m.time_s, "altitude_m": z, "north_m": m.north_m, "east_m": m.east_m})
     data["v_up_mps"] = local_slope(data.time_s.to_numpy(), z, 2.0)
-    z_deploy = float(geometric(GENESIS_BARO_DEPLOY_AGL_M))
+    z_deploy = float(summary["main_deploy"]["trigger_altitude_m"])  # the altimeter's 870 m, geometric
     ov = [setv("environment.atmosphere", {"model": "table", "file": str(out / "era5" / "atmosphere.csv")}),
           setv("environment.wind", {"model": "table", "file": str(out / "era5" / "wind.csv")}),
           setv("release.altitude_m", float(z[0])), setv("sequence.main_deploy.when.altitude_m", z_deploy)]
@@ -526,14 +507,11 @@ def prometheus(work: Path) -> dict:
     p_pad_rows = STD.pressure(STD.altitude(p) - m.height_agl_m.to_numpy())
     p_pad = float(np.median(p_pad_rows))
     p_pad_spread = float(np.ptp(np.percentile(p_pad_rows, [1, 99])) / p_pad)
-
-    def geometric_p(pp):
-        return ground + day.altitude(pp) - float(day.altitude(p_pad))
-
-    z = geometric_p(p)
+    # geometric altitudes: the importer's conversion of the logged pressure through US76 + offset
+    z = m.altitude_m.to_numpy()
     data = pd.DataFrame({"time_s": m.time_s, "altitude_m": z, "north_m": m.north_m, "east_m": m.east_m})
     data["v_up_mps"] = local_slope(data.time_s.to_numpy(), z, 1.0)
-    z_deploy = float(geometric_p(STD.pressure(float(STD.altitude(p_pad)) + PROMETHEUS_BARO_DEPLOY_AGL_M)))
+    z_deploy = float(summary["main_deploy"]["trigger_altitude_m"])  # the altimeter's 457 m, geometric
     gps_check = z - (m.gps_altitude_m.to_numpy() + (ground - summary["pad_gps_altitude_m"]))
     wind = _gps_wind(data, ground, float(z[0]))
     wind_file = out / "gps_wind.csv"
