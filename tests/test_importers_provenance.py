@@ -39,7 +39,7 @@ def test_unknown_vehicle_yields_placeholders_that_validate_names(tmp_path):
     scn = yaml.safe_load((tmp_path / "a" / "scenario.yaml").read_text())
     expected = {"vehicle.mass_kg", "vehicle.inertia_kgm2", "vehicle.reference_area_m2", "parachutes.drogue.cd",
                 "parachutes.drogue.area_m2", "parachutes.main.cd", "parachutes.main.area_m2",
-                "environment.ground_altitude_m"}
+                "environment.ground_altitude_m", "sequence.main_deploy.when.altitude_m"}
     assert set(scn["placeholders"]) == set(s["placeholders"]) == expected
     assert scn["vehicle"]["mass_kg"] != 9.214 and "Genesis" not in (tmp_path / "a" / "scenario.yaml").read_text()
     r = run_cli("validate", tmp_path / "a" / "scenario.yaml")
@@ -197,7 +197,13 @@ def test_era5_real_netcdf4_file(tmp_path):
         i, j = int(np.flatnonzero(f["latitude"][()] == 39.5)[0]), int(np.flatnonzero(f["longitude"][()] == -8.5)[0])
         z, u = f["z"][k, :, i, j], f["u"][k, :, i, j]
     assert np.allclose(prof["altitude_m"], z / 9.80665, atol=1e-3) and np.allclose(prof["east_mps"], u, atol=1e-5)
-    assert info["time_weight"] == 0 and prof["altitude_m"].is_monotonic_increasing is not None
+    assert info["time_weight"] == 0 and prof["altitude_m"].is_monotonic_increasing
+    # 12:40 UTC: "nearest" takes 13:00's field, "linear" two thirds of the way to it
+    near, _ = profile_at(fld, 39.5, -8.5, "2022-10-13T12:40:00Z", time_method="nearest")
+    p13, _ = profile_at(fld, 39.5, -8.5, "2022-10-13T13:00:00Z")
+    lin, _ = profile_at(fld, 39.5, -8.5, "2022-10-13T12:40:00Z")
+    assert np.allclose(near["temperature_k"], p13["temperature_k"])
+    assert np.allclose(lin["temperature_k"], prof["temperature_k"] + 2 / 3 * (p13["temperature_k"] - prof["temperature_k"]))
     with pytest.raises(InputError, match="--longitude -7"):
         profile_at(fld, 39.5, -7.0, "2022-10-13T12:00:00Z")
     with pytest.raises(InputError, match="within the hour"):  # 2022-10-13 17:00 -> 10-14 10:00: a night's hole

@@ -230,6 +230,7 @@ def run(file: Path, out: Path, overwrite: bool = False) -> dict:
                      "north_m": c.finite_round(last.north_m, 1), "east_m": c.finite_round(last.east_m, 1),
                      "latitude_deg": c.finite_round(last.latitude_deg, 6),
                      "longitude_deg": c.finite_round(last.longitude_deg, 6)},
+        "placeholders": scenario["placeholders"],
         "files": files,
     }
 
@@ -246,6 +247,8 @@ def _scenario(name: str, release: dict, atmosphere: pd.DataFrame, wind: pd.DataF
         "release": release,
         "parachutes": [c.parachute("main", CHUTE_CD, CHUTE_AREA_M2, 0.3)],
         "sequence": [{"name": "open", "when": {"time_s": 0}, "deploy": ["main"]}],
+        # guesses, not in the D-file (mass and parachute: ASPEN's fall model of this sonde type)
+        "placeholders": ["parachutes.main.offset_m", "vehicle.inertia_kgm2", "vehicle.reference_area_m2"],
     }
 
 
@@ -265,6 +268,8 @@ def _notes(launch: datetime, t_release: float) -> tuple[list[str], dict]:
         "release": ["Velocity at release from GPS: the sonde leaves the aircraft at its ground speed."],
         "parachutes": ["ChuteArea 900 cm2, DragCoef 0.61 (ASPEN); offset_m is a plausible guess.",
                        "The data suggest the canopy opens 3-4 s after launch (fall-speed spike to ~54 m/s)."],
+        "placeholders": ["PLACEHOLDERS: guesses, not in the D-file (airdrop validate lists them). The fall-model",
+                         "constants are ASPEN's for the RD41: `airdrop import dropsonde-nc` reads them from the QC file."],
     }
     return header, notes
 

@@ -273,8 +273,8 @@ def _weights(axis: np.ndarray, x: float, name: str, flag: str) -> tuple[int, int
     return int(order[j]), int(order[j + 1]), float(np.clip(w, 0.0, 1.0))
 
 
-def profile_at(fld: Era5Field, latitude_deg: float, longitude_deg: float, time: str | datetime
-               ) -> tuple[pd.DataFrame, dict]:
+def profile_at(fld: Era5Field, latitude_deg: float, longitude_deg: float, time: str | datetime,
+               time_method: str = "linear") -> tuple[pd.DataFrame, dict]:
     """The vertical profile of an ERA5 field at one place and time.
 
     Parameters
@@ -285,6 +285,9 @@ def profile_at(fld: Era5Field, latitude_deg: float, longitude_deg: float, time: 
         The place (deg; longitudes -180..180 or 0..360, whichever the file uses).
     time : str or datetime
         ISO 8601 (UTC unless an offset is given) or an aware datetime.
+    time_method : {"linear", "nearest"}
+        Interpolate linearly between the two bracketing hours (default), or take the hour
+        nearest to ``time``.
 
     Returns
     -------
@@ -307,7 +310,11 @@ def profile_at(fld: Era5Field, latitude_deg: float, longitude_deg: float, time: 
     tt = fld.time_s
     if not tt.min() <= ts <= tt.max():
         raise InputError(f"--time {when.isoformat()}: outside the file's times {_utc(tt.min())} .. {_utc(tt.max())}")
+    if time_method not in ("linear", "nearest"):
+        raise InputError(f"time_method {time_method!r}: expected 'linear' or 'nearest'")
     k0, k1, wt = _weights(tt, ts, "time", "--time")
+    if time_method == "nearest":
+        wt = float(wt >= 0.5)
     if abs(tt[k1] - tt[k0]) > MAX_BRACKET_H * 3600.0:
         raise InputError(f"--time {when.isoformat()}: the file has no data within the hour around it "
                          f"(nearest hours {_utc(tt[k0])} and {_utc(tt[k1])})")

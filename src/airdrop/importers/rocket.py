@@ -2,7 +2,12 @@
 
 A rocket log covers the whole flight; only the parachute descent goes to ``measured.parquet``:
 from apogee (time zero, drogue deployment) to touchdown. Altitudes in the logs are barometric
-heights above the pad; ``altitude_m`` adds the pad's elevation (m MSL).
+heights above the pad: ``altitude_m`` is the geometric altitude (m MSL) through the day's
+atmosphere (``heights``), ``altitude_baro_m`` = pad elevation + barometric height, and
+``height_agl_m`` the log's own height. GNSS positions are interpolated between fixes, never
+across a gap longer than :func:`max_fix_gap_s` nor through a frozen receiver (:func:`frozen_gnss`).
+Nothing about the vehicle is assumed: the user's description (``vehicle.VehicleSpec``) or, for
+what it lacks, placeholder values listed under the scenario's ``placeholders:``.
 """
 
 from __future__ import annotations
@@ -229,6 +234,8 @@ def descent(file: Path, kind: str, *, t, agl, t_apogee: float, ground_msl_m: flo
         deploy_agl = float(h[main_rows[0]])
         assumptions.append(f"main deploy setting taken as the log's {deploy_agl:.1f} m AGL at the first main "
                            f"sample ({stage_source})")
+        if stage_source != "log state":  # the slow-down shows the opening, seconds after the trigger
+            placeholders.append("sequence.main_deploy.when.altitude_m")
     elif deploy_agl is None:
         deploy_agl = 0.0
         placeholders.append("sequence.main_deploy.when.altitude_m")
