@@ -268,3 +268,24 @@ def test_balloon_release_state_from_the_data(tmp_path):
     rel = s["release"]
     assert rel["speed_mps"] * math.sin(math.radians(rel["flight_path_deg"])) == pytest.approx(v0, abs=0.5)
     assert "vehicle.mass_kg" in s["placeholders"]
+
+
+def test_three_axis_accelerometer_gives_the_magnitude(tmp_path):
+    """A TeleMega log whose IMU was recorded: accel_mps2 = |(accel_x, accel_y, accel_z)| row by row."""
+    src = FIX / "altus_prometheus_telemega_trim.csv"
+    lines = src.read_text().splitlines(keepends=True)
+    head = [h.strip().lstrip("#") for h in lines[0].split(",")]
+    ix, iy, iz = (head.index(k) for k in ("accel_x", "accel_y", "accel_z"))
+    out = [lines[0]]
+    for k, ln in enumerate(lines[1:]):
+        f = ln.rstrip("\n").split(",")
+        f[ix], f[iy], f[iz] = f"{3.0 + k % 5:.2f}", "4.00", "12.00"  # |a| = sqrt((3+j)^2 + 160)
+        out.append(",".join(f) + "\n")
+    imu = tmp_path / "imu.csv"
+    imu.write_text("".join(out))
+    run_import("altus-metrum", imu, tmp_path / "o", vehicle=VEH / "prometheus.yaml")
+    m = pd.read_parquet(tmp_path / "o" / "measured.parquet")
+    mag = m["accel_mps2"].to_numpy()
+    allowed = np.sqrt((3.0 + np.arange(5)) ** 2 + 160.0)
+    assert np.all(np.min(np.abs(mag[:, None] - allowed[None, :]), axis=1) < 1e-9)
+    assert {"gyro_roll_dps", "gyro_pitch_dps", "gyro_yaw_dps"} <= set(m)

@@ -40,7 +40,7 @@ UNIT_FACTORS: dict[str, dict[str, float]] = {
 AUXILIARY: frozenset[str] = frozenset({
     "stage", "equilibrating", "latitude_deg", "longitude_deg", "pressure_pa", "temperature_k",
     "relative_humidity_pct", "gps_satellites", "height_agl_m", "gps_altitude_m", "v_up_log_mps",
-    "altitude_baro_m", "accel_filtered_mps2", *(c for c in ("accel_axial_mps2", "accel_mps2") if c not in CHANNELS),
+    "altitude_baro_m", "accel_filtered_mps2", "gyro_roll_dps", "gyro_pitch_dps", "gyro_yaw_dps", *(c for c in ("accel_axial_mps2", "accel_mps2") if c not in CHANNELS),
 })
 
 

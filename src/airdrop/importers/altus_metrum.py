@@ -39,6 +39,7 @@ EXPECTED = ("an Altus Metrum CSV (header '#version,serial,flight,...' with colum
 MIN_SATELLITES = 4
 SENSOR_COLS = ("pressure", "height", "speed", "acceleration")
 IMU_COLS = ("accel_x", "accel_y", "accel_z")
+GYRO_COLS = {"gyro_roll": "gyro_roll_dps", "gyro_pitch": "gyro_pitch_dps", "gyro_yaw": "gyro_yaw_dps"}
 
 
 def _read(path: Path) -> tuple[pd.DataFrame, int]:
@@ -83,7 +84,8 @@ def run(file: Path, out: Path, *, overwrite: bool = False, spec: VehicleSpec | N
     df, n = _read(file)
     dropped = {"garbage": int(n - len(df))}  # blank lines, rows with too many fields
     t = c.numeric(df["time"])
-    sensors = {k: c.numeric(df[k]) if k in df else np.full(len(df), np.nan) for k in SENSOR_COLS + IMU_COLS}
+    sensors = {k: c.numeric(df[k]) if k in df else np.full(len(df), np.nan)
+               for k in SENSOR_COLS + IMU_COLS + tuple(GYRO_COLS)}
     h = sensors["height"]
     state = df["state_name"].astype(str).str.strip().str.lower().to_numpy()
     bad = np.isfinite(t) & (~np.isfinite(h) | (np.abs(h) > 1.0e5))
@@ -156,10 +158,12 @@ def run(file: Path, out: Path, *, overwrite: bool = False, spec: VehicleSpec | N
         imu = np.column_stack([sensors[k] for k in IMU_COLS])
         if np.nanmax(np.abs(imu), initial=0.0) > 0.5:  # all-zero columns: the IMU was not logged
             extra["accel_mps2"] = np.sqrt(np.sum(imu ** 2, axis=1))
-            accel_info = "accel_axial_mps2 = acceleration + g0; accel_mps2 = |accel_x, accel_y, accel_z|"
+            extra.update({name: sensors[k] for k, name in GYRO_COLS.items() if np.isfinite(sensors[k]).any()})
+            accel_info = ("accel_axial_mps2 = acceleration + g0; accel_mps2 = |accel_x, accel_y, accel_z|; "
+                          "gyro_*_dps as logged")
         else:
-            accel_info = ("accel_axial_mps2 = acceleration + g0; accel_x/y/z are all zero in this log, so no "
-                          "accel_mps2 (magnitude)")
+            accel_info = ("accel_axial_mps2 = acceleration + g0; accel_x/y/z are all zero in this log (the IMU "
+                          "was not recorded), so no accel_mps2 (magnitude) and no gyro channels")
     header = [f"Imported by `airdrop import altus-metrum` from {file.name}.",
               f"Time zero is apogee ({apogee_source}), where the drogue opens."]
     assumptions = [f"pad elevation {ground:g} m MSL ({ground_source})",
