@@ -289,3 +289,22 @@ def test_three_axis_accelerometer_gives_the_magnitude(tmp_path):
     allowed = np.sqrt((3.0 + np.arange(5)) ** 2 + 160.0)
     assert np.all(np.min(np.abs(mag[:, None] - allowed[None, :]), axis=1) < 1e-9)
     assert {"gyro_roll_dps", "gyro_pitch_dps", "gyro_yaw_dps"} <= set(m)
+
+
+def test_netcdf4_damaged_or_incomplete(tmp_path):
+    cut = tmp_path / "cut.nc"
+    cut.write_bytes(ERA5_NC4.read_bytes()[:150_000])
+    with pytest.raises(InputError, match="cut.nc.*netCDF4"):
+        run_import("era5", cut, tmp_path / "o", latitude_deg=39.5, longitude_deg=-8.5, time="2022-10-13T12:00Z")
+    import h5py
+
+    partial = tmp_path / "no_wind.nc"
+    with h5py.File(ERA5_NC4) as src, h5py.File(partial, "w") as dst:
+        for k in ("valid_time", "pressure_level", "latitude", "longitude", "z", "t"):
+            dst[k] = src[k][()]
+            dst[k].attrs.update({a: v for a, v in src[k].attrs.items() if a in ("units",)})
+    with pytest.raises(InputError, match="no_wind.nc.*no variable.*u, v"):
+        run_import("era5", partial, tmp_path / "o", latitude_deg=39.5, longitude_deg=-8.5, time="2022-10-13T12:00Z")
+    with pytest.raises(InputError, match="cut.nc.*netCDF4"):
+        run_import("dropsonde-nc", cut, tmp_path / "o")
+    assert not (tmp_path / "o").exists()
