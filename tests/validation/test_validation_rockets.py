@@ -50,7 +50,10 @@ def test_the_log_comes_out_as_two_stages(rocket):
     trig = scn["sequence"][1]
     assert trig["deploy"] == ["main"] and "altitude_m" in trig["when"]
     deploy_agl = {"genesis": 870.0, "prometheus": 457.0}[name]  # README
-    assert trig["when"]["altitude_m"] == pytest.approx(s["ground_altitude_m"] + deploy_agl)
+    # the altimeter fires at its barometric setting: the scenario holds its geometric altitude,
+    # higher on these hot days by about the ratio the apogee shows (geometric / barometric height)
+    ratio = (trig["when"]["altitude_m"] - s["ground_altitude_m"]) / deploy_agl
+    assert ratio == pytest.approx(s["apogee_geometric_agl_m"] / s["apogee_agl_m"], abs=0.01) and ratio > 1.03
     # the measured stages: drogue from apogee, main below the deploy height (Prometheus: the
     # TeleMega's own state column, first main row at 449 m; Genesis: from the deploy altitude)
     assert s["main_deploy"]["height_agl_m"] == pytest.approx(deploy_agl, abs=10.0)
