@@ -14,35 +14,58 @@ from typing import List, Optional
 
 import typer
 
+from .cli_common import (
+    Backend,
+    ImportKind,
+    JsonOpt,
+    OutOpt,
+    OverwriteOpt,
+    PlotsOpt,
+    QuietOpt,
+    ScenarioArg,
+    SetOpt,
+    SolverMethod,
+    SolverOpt,
+    Ui,
+    VerboseOpt,
+    _load,
+    outputs_line,
+    with_solver,
+)
+
 HELP = """Parachute airdrop analysis: staged 6-DOF flight, landing dispersion, identification, diagnosis.
 
 Every command takes a YAML scenario (default: the packaged paper airdrop, Cao & Wei 2020) and
 --set PATH=VALUE overrides, e.g. --set parachutes.main.cd=0.7 --set release.altitude_m=3000.
-Outputs are JSON and Parquet; exit codes: 0 ok, 2 bad input, 1 internal error.
+Outputs are JSON and Parquet; --json prints a command's summary as JSON; exit codes: 0 ok,
+2 bad input, 1 internal error.
 
-  airdrop simulate --out results/one          one flight: trajectory.parquet, summary.json
-  airdrop montecarlo -n 1000 --out results/mc landing dispersion: samples.parquet, summary.json
+\b
+Examples:
+  airdrop simulate --out results/one             one flight: trajectory.parquet, summary.json
+  airdrop montecarlo -n 1000 --out results/mc    landing dispersion: samples.parquet, summary.json
   airdrop identify --data drop.csv --param parachutes.test.cd=0.5:1.0 --channel v_up_mps --out results/id
   airdrop diagnose --data drop.csv --out results/diag
   airdrop import avaps D2024.2 --out results/sonde
+  airdrop validate my.yaml --json                check a scenario, for CI
 """
 
-app = typer.Typer(help=HELP, add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+app = typer.Typer(help=HELP, add_completion=True, no_args_is_help=True, rich_markup_mode=None,
                   context_settings={"help_option_names": ["-h", "--help"]})
 
-ScenarioArg = typer.Argument(None, help="Scenario YAML file (default: the packaged paper_airdrop.yaml).",
-                             show_default=False)
-SetOpt = typer.Option(None, "--set", help="Override a scenario value: PATH=VALUE (repeatable), list items by name, "
-                      "e.g. parachutes.main.cd=0.7 or sequence.test_eject.when.dynamic_pressure_pa=800.")
-OutOpt = typer.Option(..., "--out", help="Output folder (must not already hold results unless --overwrite).")
-OverwriteOpt = typer.Option(False, "--overwrite", help="Replace results already in --out.")
-PlotsOpt = typer.Option(False, "--plots", help="Also write PNG figures.")
+
+def _version(value: bool) -> None:
+    if value:
+        from . import __version__
+
+        typer.echo(f"airdrop {__version__}")
+        raise typer.Exit()
 
 
-def _echo_json(obj) -> None:
-    from .output.io import _clean_nan, _json_default
-
-    typer.echo(json.dumps(_clean_nan(json.loads(json.dumps(obj, default=_json_default))), indent=2))
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", help="Print the version and exit.", is_eager=True,
+                                       callback=_version)) -> None:
+    pass
 
 
 @app.command()
@@ -52,6 +75,10 @@ def simulate(
     set_: Optional[List[str]] = SetOpt,
     overwrite: bool = OverwriteOpt,
     plots: bool = PlotsOpt,
+    solver: Optional[SolverMethod] = SolverOpt,
+    quiet: bool = QuietOpt,
+    verbose: bool = VerboseOpt,
+    json_: bool = JsonOpt,
 ) -> None:
     """Fly one staged airdrop from release to landing.
 
@@ -61,60 +88,66 @@ def simulate(
     """
     from .simulate import simulate as run
 
-    summary, flight = run(scenario, out, set_, overwrite, plots)
+    ui = Ui(quiet, verbose, json_)
+    summary, flight = run(scenario, out, with_solver(set_, solver), overwrite, plots)
     land = summary["landing"]
     if land is None:
-        typer.echo(f"flight did not complete: {summary['reason']}; partial results in {out}", err=True)
-        raise typer.Exit(1)
-    typer.echo(f"landed after {land['time_s']:.2f} s at north {land['north_m']:.1f} m, east {land['east_m']:.1f} m, "
-               f"{land['speed_mps']:.2f} m/s; peak pull {summary['peak_force_n']:.4g} N, max qbar {summary['max_qbar_pa']:.4g} Pa")
-    typer.echo(f"results in {out}/ (trajectory.parquet, summary.json{', *.png' if plots else ''})")
+        ui.result(summary)
+        ui.fail(f"flight did not complete: {summary['reason']}; partial results in {out}")
+    ui.result(summary, f"landed after {land['time_s']:.2f} s at north {land['north_m']:.1f} m, east {land['east_m']:.1f} m, "
+              f"{land['speed_mps']:.2f} m/s; peak pull {summary['peak_force_n']:.4g} N, max qbar {summary['max_qbar_pa']:.4g} Pa",
+              outputs_line(out, ["trajectory.parquet", "summary.json"] + (["*.png"] if plots else [])))
+    ui.detail(*(f"  {e['name']}: t {e['time_s']:.3f} s, altitude {e['altitude_m']:.1f} m, qbar {e['qbar_pa']:.4g} Pa"
+                for e in summary.get("events", []) if e.get("time_s") is not None))
 
 
 @app.command()
-def validate(scenario: Optional[Path] = ScenarioArg, set_: Optional[List[str]] = SetOpt) -> None:
-    """Check a scenario (keys, types, ranges, parachute and event references, table files) without running it."""
-    from .scenario import load_scenario
-    from .scenario.compile import compile_scenario
-
-    scen, base, _ = load_scenario(scenario, set_)
-    comp = compile_scenario(scen, base)
+def validate(scenario: Optional[Path] = ScenarioArg, set_: Optional[List[str]] = SetOpt, quiet: bool = QuietOpt,
+             verbose: bool = VerboseOpt, json_: bool = JsonOpt) -> None:
+    """Check a scenario (keys, types, ranges, parachute and event references, table files, dispersions) without running it."""
+    ui = Ui(quiet, verbose, json_)
+    scen, _, comp = _load(scenario, set_)
+    factors = 0
     if scen.dispersions:
         from .montecarlo.dispersion import parse_dispersions
 
-        parse_dispersions(scen, comp)
-    typer.echo(f"{scenario or 'default scenario'}: valid ({len(scen.parachutes)} parachutes, {len(scen.sequence)} events, "
-               f"{len(comp.index)} numeric parameters)")
+        factors = len(parse_dispersions(scen, comp).factors)
+    summary = {"scenario": str(scenario or "default scenario"), "name": scen.name, "valid": True,
+               "parachutes": len(scen.parachutes), "events": len(scen.sequence), "parameters": len(comp.index),
+               "dispersed": factors}
+    ui.result(summary, f"{summary['scenario']}: valid ({len(scen.parachutes)} parachutes, {len(scen.sequence)} events, "
+              f"{len(comp.index)} numeric parameters{f', {factors} dispersed' if factors else ''})")
 
 
 @app.command()
-def schema(out: Optional[Path] = typer.Option(None, "--out", help="Write the JSON Schema here instead of printing it.")) -> None:
-    """Print the JSON Schema of the scenario format."""
+def schema(out: Optional[Path] = typer.Option(None, "--out", help="Write the JSON Schema here instead of printing it."),
+           quiet: bool = QuietOpt, verbose: bool = VerboseOpt) -> None:
+    """Print the JSON Schema of the scenario format (the whole file, dispersions and identification included)."""
     from .output.io import write_json
     from .scenario import Scenario
 
+    ui = Ui(quiet, verbose)
     sch = Scenario.model_json_schema()
     if out is None:
         typer.echo(json.dumps(sch, indent=2))
     else:
         write_json(out, sch)
+        ui.detail(f"schema written to {out}")
 
 
 @app.command()
-def params(scenario: Optional[Path] = ScenarioArg, set_: Optional[List[str]] = SetOpt) -> None:
+def params(scenario: Optional[Path] = ScenarioArg, set_: Optional[List[str]] = SetOpt, quiet: bool = QuietOpt,
+           verbose: bool = VerboseOpt, json_: bool = JsonOpt) -> None:
     """List the dotted parameter paths of a scenario with their values (usable in --set, dispersions, --param)."""
-    from .scenario import load_scenario
-    from .scenario.compile import compile_scenario
-
-    scen, base, _ = load_scenario(scenario, set_)
-    comp = compile_scenario(scen, base)
-    for path, slot in comp.index.items():
-        typer.echo(f"{path} = {comp.p[slot]:g}")
+    ui = Ui(quiet, verbose, json_)
+    _, _, comp = _load(scenario, set_)
+    values = {path: float(comp.p[slot]) for path, slot in comp.index.items()}
+    ui.result(values, *(f"{path} = {v:g}" for path, v in values.items()))
 
 
 @app.command("import")
 def import_(
-    kind: str = typer.Argument(..., help="avaps | altus-metrum | cats | eoss | wyoming | era5"),
+    kind: ImportKind = typer.Argument(..., help="The source format."),
     file: Path = typer.Argument(..., help="The source file (CATS: the flight CSV; give the GNSS CSV with --gnss)."),
     out: Path = OutOpt,
     gnss: Optional[Path] = typer.Option(None, "--gnss", help="CATS GNSS CSV."),
@@ -122,16 +155,18 @@ def import_(
     longitude: Optional[float] = typer.Option(None, "--longitude", help="ERA5: longitude, deg."),
     time: Optional[str] = typer.Option(None, "--time", help="ERA5: ISO time, e.g. 2023-10-13T12:00."),
     overwrite: bool = OverwriteOpt,
+    quiet: bool = QuietOpt,
+    verbose: bool = VerboseOpt,
+    json_: bool = JsonOpt,
 ) -> None:
     """Read a flight log, dropsonde or weather file into measured.parquet, atmosphere.csv, wind.csv and scenario.yaml."""
-    from .errors import InputError
-    from .importers import KINDS, run_import
+    from .importers import run_import
+    from .scenario.yaml12 import dumps
 
-    if kind not in KINDS:
-        raise InputError(f"import: unknown kind '{kind}' (allowed: {', '.join(KINDS)})")
-    summary = run_import(kind, file, out, gnss=gnss, latitude_deg=latitude, longitude_deg=longitude, time=time,
+    ui = Ui(quiet, verbose, json_)
+    summary = run_import(kind.value, file, out, gnss=gnss, latitude_deg=latitude, longitude_deg=longitude, time=time,
                          overwrite=overwrite)
-    _echo_json(summary)
+    ui.result(summary, dumps(summary, default_flow_style=None, width=110).rstrip("\n"))
 
 
 @app.command()
@@ -141,17 +176,20 @@ def montecarlo(
     seed: int = typer.Option(0, "--seed", help="Run seed; sample i depends on (seed, i) only."),
     jobs: int = typer.Option(1, "--jobs", "-j", help="Local workers (-1: all cores)."),
     out: Path = OutOpt,
-    backend: str = typer.Option("loky", "--backend", help="loky (local processes) or dask (distributed; airdrop[dask])."),
+    backend: Backend = typer.Option("loky", "--backend", help="loky (local processes) or dask (distributed; airdrop[dask])."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address, e.g. tcp://host:8786 "
                                             "(default with --backend dask: a local cluster of --jobs workers)."),
     resume: bool = typer.Option(False, "--resume", help="Complete an interrupted run in --out, keeping its finished chunks."),
     plots: bool = PlotsOpt,
     set_: Optional[List[str]] = SetOpt,
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar (also off when stderr is not a terminal)."),
+    quiet: bool = QuietOpt,
     chunk_size: Optional[int] = typer.Option(None, "--chunk-size", help="Samples per chunk (one compiled call, one chunk file)."),
     overwrite: bool = OverwriteOpt,
     ejection_event: Optional[str] = typer.Option(None, "--ejection-event", help="Event whose angle of attack is summarised "
                                                  "(default: the one deploying parachute 'test', else the first pitot trigger)."),
+    solver: Optional[SolverMethod] = SolverOpt,
+    verbose: bool = VerboseOpt,
+    json_: bool = JsonOpt,
 ) -> None:
     """Landing dispersion under the scenario's dispersions: (Cao & Wei 2020, section 3).
 
@@ -166,20 +204,21 @@ def montecarlo(
     from .errors import SimulationError
     from .montecarlo.runner import run_montecarlo
 
+    ui = Ui(quiet, verbose, json_)
     try:
-        s = run_montecarlo(scenario, out, n, seed, jobs, backend, scheduler, resume, plots, set_, quiet, chunk_size,
-                           overwrite, ejection_event)
+        s = run_montecarlo(scenario, out, n, seed, jobs, backend.value, scheduler, resume, plots, with_solver(set_, solver),
+                           quiet or json_, chunk_size, overwrite, ejection_event)
     except SimulationError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        sys.exit(1)  # not typer.Exit: main() runs click with standalone_mode=False, which returns its code
+        ui.fail(str(exc))
     if s["n_failed"] == s["n"]:
-        typer.echo(f"error: every sample failed ({s['failures']}); results in {out}", err=True)
-        sys.exit(1)
+        ui.result(s)
+        ui.fail(f"every sample failed ({s['failures']}); results in {out}")
     md = s["miss_distance"]
     cep = f"{s['cep_m']:.1f} m" if s["cep_m"] is not None else "n/a"
     mean = f"{md['mean_m']:.1f} m" if md["mean_m"] is not None else "n/a"
-    typer.echo(f"{s['n']} samples ({s['n_failed']} failed) in {s['_run']['wall_s']:.1f} s: CEP {cep}, mean miss distance "
-               f"{mean}; results in {out}/ (samples.parquet, summary.json, report.md{', *.png' if plots else ''})")
+    ui.result(s, f"{s['n']} samples ({s['n_failed']} failed) in {s['_run']['wall_s']:.1f} s: CEP {cep}, mean miss distance "
+              f"{mean}; results in {out}/ (samples.parquet, summary.json, report.md{', *.png' if plots else ''})")
+    ui.detail(f"  chunks: {s['_run']['chunks']} ({s['_run']['chunks_reused']} reused)")
 
 
 @app.command()
@@ -193,21 +232,23 @@ def diagnose(
     sigma: Optional[List[str]] = typer.Option(None, "--sigma", help="Known noise of a channel: CHANNEL=VALUE (default: estimated)."),
     plots: bool = PlotsOpt,
     overwrite: bool = OverwriteOpt,
-    quiet: bool = typer.Option(False, "--quiet", help="No progress messages."),
+    quiet: bool = QuietOpt,
+    verbose: bool = VerboseOpt,
+    json_: bool = JsonOpt,
 ) -> None:
     """Find what the model gets wrong against measured data, name the cause, extend the model and measure the gain.
 
     Tries wind, atmosphere, drag_coefficient, drag_law, apparent_mass, inflation, mass, sensor_lag and
     sensor_bias, each fitted and scored on held-out data and by BIC; writes diagnosis.json, report.md
-    and scenario_extended.yaml (the scenario with the accepted effects written in).
+    and scenario_extended.yaml (your scenario file, comments kept, with the accepted effects written in).
     """
     from .diagnose.diagnosis import run_diagnose
 
-    show = (lambda msg: typer.echo(msg, err=True)) if (not quiet and sys.stderr.isatty()) else None
-    res = run_diagnose(scenario, data, channel, set_, seed, out, plots, overwrite, sigma, progress=show)
-    typer.echo(f"cause: {res['cause']}; effects: {', '.join(e['effect'] for e in res['effects']) or 'none'}; "
-               f"RMSE ratio {res['gain']['rmse_ratio']:.3g} (held-out {res['gain']['holdout_rmse_ratio']:.3g})")
-    typer.echo(f"results in {out}/ (diagnosis.json, report.md, scenario_extended.yaml)")
+    ui = Ui(quiet, verbose, json_)
+    res = run_diagnose(scenario, data, channel, set_, seed, out, plots, overwrite, sigma, progress=ui.progress())
+    ui.result(res, f"cause: {res['cause']}; effects: {', '.join(e['effect'] for e in res['effects']) or 'none'}; "
+              f"RMSE ratio {res['gain']['rmse_ratio']:.3g} (held-out {res['gain']['holdout_rmse_ratio']:.3g})",
+              outputs_line(out, ["diagnosis.json", "report.md", "scenario_extended.yaml"]))
 
 
 @app.command()
@@ -232,6 +273,9 @@ def identify(
                                               "(default: estimated from the residuals)."),
     jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="Worker processes for the simulations (default: up to 2)."),
     overwrite: bool = OverwriteOpt,
+    quiet: bool = QuietOpt,
+    verbose: bool = VerboseOpt,
+    json_: bool = JsonOpt,
 ) -> None:
     """Identify scenario parameters from measured data: genetic algorithm, then least squares (Cao & Wei 2020, 4.2).
 
@@ -242,27 +286,33 @@ def identify(
     """
     from .identify.problem import run_identify
 
+    ui = Ui(quiet, verbose, json_)
     ga = {"population": population, "generations": generations, "crossover": crossover, "mutation": mutation}
-    show = (lambda msg: typer.echo(msg, err=True)) if sys.stderr.isatty() else None
     res = run_identify(scenario, data, param, channel, window, set_, seed, out, plots, ga, sigma, overwrite,
-                       n_jobs=jobs, progress=show)
-    for name, v in res["parameters"].items():
-        typer.echo(f"{name} = {v['value']:.6g} (95% {v['ci95'][0]:.6g} .. {v['ci95'][1]:.6g})")
+                       n_jobs=jobs, progress=ui.progress())
     rmse = ", ".join(f"{c} {v:.4g}" for c, v in res["rmse"].items() if v is not None)
-    typer.echo(f"rmse: {rmse}; {res['evaluations']} flights in {res['elapsed_s']:.1f} s; results in {out}/ "
-               f"(identified.json, fit.parquet{', *.png' if plots else ''})")
+    ui.result(res, *(f"{name} = {v['value']:.6g} (95% {v['ci95'][0]:.6g} .. {v['ci95'][1]:.6g})"
+                     for name, v in res["parameters"].items()),
+              f"rmse: {rmse}; {res['evaluations']} flights in {res['elapsed_s']:.1f} s; results in {out}/ "
+              f"(identified.json, fit.parquet{', *.png' if plots else ''})")
 
 
 def main() -> None:
-    """Console entry point with the exit-code contract."""
-    from .errors import InputError
+    """Console entry point with the exit-code contract: 0 ok, 2 bad input, 1 internal error; no traceback."""
+    from .errors import InputError, SimulationError
 
     try:
         # without standalone mode click returns (not raises) the code of a typer.Exit
-        rc = app(standalone_mode=False)
+        rc = app(standalone_mode=False, prog_name="airdrop")
     except InputError as exc:
         typer.echo(f"error: {exc}", err=True)
         sys.exit(2)
+    except SimulationError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        sys.exit(1)
+    except KeyboardInterrupt:
+        typer.echo("interrupted", err=True)
+        sys.exit(130)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except typer.Abort:

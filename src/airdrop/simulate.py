@@ -13,6 +13,7 @@ from .scenario.compile import (
     run_one,
     trajectory_table,
 )
+from .scenario.provenance import run_metadata
 
 PRODUCTS = ["trajectory.parquet", "summary.json"]
 
@@ -30,7 +31,7 @@ def simulate(scenario_path: str | Path | None, out: str | Path, overrides: list[
     flight = run_one(comp)
     summary = flight_summary(comp, flight)
     df = trajectory_table(comp, flight)
-    write_parquet(out / "trajectory.parquet", df)
+    write_parquet(out / "trajectory.parquet", df, metadata=run_metadata(comp))
     if plots:
         from .output.plots import trajectory_plots
 

@@ -488,8 +488,6 @@ def _absolute_files(node, base: Path):
 def run_diagnose(scenario_path, data_path, channels, overrides, seed, out, plots=False, overwrite=False,
                  sigma_items=None, progress=None) -> dict:
     """The ``diagnose`` job: read, diagnose, write diagnosis.json, scenario_extended.yaml, report.md."""
-    import yaml
-
     from ..identify.data import data_channels, read_measured
     from ..identify.options import parse_sigma
     from ..output.io import atomic_write_text, prepare_out_dir, write_json
@@ -511,7 +509,9 @@ def run_diagnose(scenario_path, data_path, channels, overrides, seed, out, plots
     ext = _absolute_files(res.pop("_extended_raw"), base)
     text = report_text(res, scen.name)
     frames = res.pop("_frames")
-    ext_yaml = "# scenario extended by `airdrop diagnose`: the accepted effects are written in\n" + yaml.safe_dump(ext, sort_keys=False)
+    from ..scenario.yamledit import rewrite_scenario  # the user's file with only the changed values edited
+
+    ext_yaml = rewrite_scenario(scen, ext, "# scenario extended by `airdrop diagnose`: the accepted effects are written in\n")
     atomic_write_text(out / "scenario_extended.yaml", ext_yaml)
     if plots:
         from ..output.plots import diagnosis_plots

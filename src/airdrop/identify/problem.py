@@ -539,7 +539,7 @@ def run_identify(scenario_path, data_path, params: list[str] | None, channels: l
     stages come from the scenario's ``identification:`` section (which may also name the data).
     """
     from ..output.io import prepare_out_dir, write_json, write_parquet
-    from ..scenario import load_scenario
+    from ..scenario import load_scenario, located
     from ..scenario.compile import compile_scenario
     from .data import read_measured
     from .options import parse_param, parse_sigma, parse_window, stages_from_section
@@ -556,7 +556,8 @@ def run_identify(scenario_path, data_path, params: list[str] | None, channels: l
         if channels or window:
             raise InputError("identify: --channel and --window go with --param; the scenario's identification "
                              "stages set their own (or give --param to run one stage)")
-        stages, settings = stages_from_section(scen.identification)
+        with located(scen):  # messages name the file, line and column of the stage's key
+            stages, settings = stages_from_section(scen.identification)
     if data_path is None:
         if not settings.get("data"):
             raise InputError("identify: --data FILE is required (measured time_s and channels)")

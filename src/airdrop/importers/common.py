@@ -356,6 +356,16 @@ def scenario_text(scenario: dict[str, Any], header: Iterable[str],
     return text
 
 
+def _import_metadata(scenario_text: str | None) -> dict:
+    """Parquet metadata of an import: the written scenario's name and the SHA-256 of its text."""
+    import hashlib
+
+    if scenario_text is None:
+        return {}
+    name = (yaml.safe_load(scenario_text) or {}).get("name", "scenario")
+    return {"scenario": str(name), "scenario_hash": hashlib.sha256(scenario_text.encode()).hexdigest(), "seed": "none"}
+
+
 def write_outputs(out: Path, overwrite: bool, *, measured: pd.DataFrame | None = None,
                   atmosphere: pd.DataFrame | None = None, wind: pd.DataFrame | None = None,
                   scenario: str | None = None) -> list[str]:
@@ -363,7 +373,8 @@ def write_outputs(out: Path, overwrite: bool, *, measured: pd.DataFrame | None =
 
     ``prepare_out_dir`` refuses a folder already holding any product unless ``overwrite``.
     """
-    items = [("measured.parquet", measured, write_parquet), ("atmosphere.csv", atmosphere, write_csv),
+    meta = _import_metadata(scenario)
+    items = [("measured.parquet", measured, lambda p, df: write_parquet(p, df, metadata=meta)), ("atmosphere.csv", atmosphere, write_csv),
              ("wind.csv", wind, write_csv), ("scenario.yaml", scenario, atomic_write_text)]
     present = [(name, obj, fn) for name, obj, fn in items if obj is not None]
     # refuse on any product of an earlier import so that no stale file is left beside new ones

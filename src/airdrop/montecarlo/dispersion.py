@@ -41,6 +41,7 @@ import numpy as np
 from scipy import special
 
 from ..errors import InputError
+from ..scenario import located
 from ..scenario.compile import Compiled, parameter_slot
 
 KINDS = ("normal", "truncated_normal", "uniform", "lognormal")
@@ -374,8 +375,14 @@ def parse_dispersions(scen, comp: Compiled) -> DispersionPlan:
     ------
     InputError
         A path that is not a numeric parameter, a bad distribution, a bad correlation entry, or a
-        correlation matrix that is not positive definite.
+        correlation matrix that is not positive definite; with the file, line and column of the
+        entry when the scenario came from a file.
     """
+    with located(scen):
+        return _parse_dispersions(scen, comp)
+
+
+def _parse_dispersions(scen, comp: Compiled) -> DispersionPlan:
     disp = flatten(scen.dispersions or {}, comp.index)
     factors = []
     for path, spec in disp.items():

@@ -30,6 +30,7 @@ from ..output.io import (
     atomic_write_bytes,
     atomic_write_text,
     prepare_out_dir,
+    with_parquet_metadata,
     write_json,
 )
 from ..scenario import load_scenario, scenario_dict
@@ -448,7 +449,8 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
         for a, b, cols in execute(job, todo, jobs, backend, scheduler) if todo else ():
             _write_table(chunk_path(out, a, b), cols, schema)
             bar.advance(b - a)
-    assemble(out, ranges, schema)
+    assemble(out, ranges, with_parquet_metadata(schema, {"scenario": scen.name, "scenario_hash": manifest["scenario_hash"],
+                                                         "seed": str(int(seed)), "n": str(int(n))}))
     df = read_samples(out, job, eject)
     summary = summarize(df, job, nominal, eject, manifest)
     write_json(out / "summary.json", summary)

@@ -72,12 +72,71 @@ def write_json(path: str | os.PathLike, obj: Any) -> Path:
     return atomic_write_text(path, text + "\n")
 
 
-def write_parquet(path: str | os.PathLike, df) -> Path:
-    """Write a pandas DataFrame to Parquet atomically."""
+FRAME = ("north_m, east_m: local level frame at the ground point below the release (north, east); altitude_m: "
+         "height above mean sea level; v_north_mps, v_east_mps, v_up_mps: north/east/up velocity")
+"""The frame written into every Parquet file's metadata (``airdrop.frame``)."""
+
+# unit of a column from its name's suffix (SI names: mass_kg, qbar_pa, ...), longest suffix first
+_SUFFIX_UNITS = (
+    ("_mps_per_km", "(m/s)/km"), ("_per_kpa", "1/kPa"), ("_kgm2", "kg m^2"), ("_kgm", "kg m"), ("_mps2", "m/s^2"),
+    ("_rad_s", "rad/s"), ("_mps", "m/s"), ("_dps", "deg/s"), ("_deg", "deg"), ("_m2", "m^2"), ("_kg", "kg"),
+    ("_pa", "Pa"), ("_hpa", "hPa"), ("_pct", "%"), ("_m", "m"), ("_s", "s"), ("_n", "N"), ("_k", "K"), ("_c", "degC"),
+)
+# dimensionless quantities (ratios, coefficients, indices, codes)
+_DIMENSIONLESS = {"cd", "cmq", "mach", "stage", "sample", "status", "gain", "exponent", "initial_ratio", "density_scale",
+                  "scale", "k11", "k33", "k66", "projected_diameter_ratio", "mach2", "reynolds_slope", "turbulence_seed",
+                  "seed", "rho"}
+
+
+def column_unit(name: str) -> str:
+    """Unit of a table column from its name: ``qbar_pa`` -> ``Pa``, ``vehicle.inertia_kgm2.1`` -> ``kg m^2``,
+    ``sequence.main_deploy.reef.main`` -> ``1`` (a reefing ratio), ``error`` -> ``text``; ``unknown`` when
+    the name does not say."""
+    parts = name.split(".")
+    while len(parts) > 1 and parts[-1].lstrip("-").isdigit():
+        parts.pop()  # vehicle.inertia_kgm2.1: an element of a vector
+    leaf = parts[-1]
+    if len(parts) > 2 and parts[-2] == "reef":
+        return "1"
+    if leaf in _DIMENSIONLESS:
+        return "1"
+    if leaf in ("error", "reason", "name", "source"):
+        return "text"
+    for suffix, unit in _SUFFIX_UNITS:
+        if leaf.endswith(suffix):
+            return unit
+    return "unknown"
+
+
+def parquet_metadata(columns, metadata: dict | None = None) -> dict[bytes, bytes]:
+    """Key-value metadata for a Parquet file: ``airdrop.version``, ``airdrop.frame``, ``airdrop.units``
+    (JSON: column -> unit) and each item of ``metadata`` as ``airdrop.KEY`` (strings as they are,
+    other values as JSON)."""
+    from .. import __version__
+
+    kv = {"version": __version__, "frame": FRAME, "units": {c: column_unit(c) for c in columns}, **(metadata or {})}
+    return {f"airdrop.{k}".encode(): (v if isinstance(v, str) else json.dumps(_clean_nan(v), default=_json_default)).encode()
+            for k, v in kv.items()}
+
+
+def with_parquet_metadata(schema, metadata: dict | None = None):
+    """A pyarrow schema with :func:`parquet_metadata` added (kept: what it already has, e.g. pandas')."""
+    return schema.with_metadata({**(schema.metadata or {}), **parquet_metadata(schema.names, metadata)})
+
+
+def write_parquet(path: str | os.PathLike, df, metadata: dict | None = None) -> Path:
+    """Write a pandas DataFrame to Parquet atomically, with the key-value metadata of
+    :func:`parquet_metadata` (version, frame, column units, and ``metadata``: scenario name and hash,
+    seed, ...)."""
     import io as _io
 
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    table = table.replace_schema_metadata(with_parquet_metadata(table.schema, metadata).metadata)
     buf = _io.BytesIO()
-    df.to_parquet(buf, index=False)
+    pq.write_table(table, buf)
     return atomic_write_bytes(path, buf.getvalue())
 
 

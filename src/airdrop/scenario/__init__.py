@@ -13,6 +13,8 @@ from .loading import (
                       default_scenario_path,
                       format_validation_error,
                       load_scenario,
+                      located,
+                      read_source,
                       read_yaml,
                       scenario_dict,
                       validate_data,
@@ -23,5 +25,5 @@ from .schema import Scenario
 
 __all__ = [
     "Scenario", "default_scenario_path", "format_validation_error", "get_path", "is_number", "load_scenario",
-    "parse_overrides", "read_yaml", "scenario_dict", "set_path", "validate_data", "with_values",
+    "located", "parse_overrides", "read_source", "read_yaml", "scenario_dict", "set_path", "validate_data", "with_values",
 ]

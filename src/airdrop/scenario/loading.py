@@ -1,21 +1,19 @@
-"""Loading a scenario: YAML (safe loader only), ``--set`` overrides, validation with messages that name the key."""
+"""Loading a scenario: YAML 1.2 (safe loader only), ``--set`` overrides, validation with messages that name the
+file, line and column of the offending key as well as its dotted path."""
 
 from __future__ import annotations
 
+import contextlib
 import copy
-import difflib
-import types
-import typing
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Union
 
-import yaml
-from pydantic import BaseModel, ValidationError
+from pydantic import ValidationError
 
 from ..errors import InputError
 from .overrides import parse_overrides, set_path
-from .schema import Scenario
+from .schema import PathError, Scenario
+from .yaml12 import Source, load_source, split_dotted
 
 
 def default_scenario_path() -> Path:
@@ -23,8 +21,19 @@ def default_scenario_path() -> Path:
     return Path(str(resources.files("airdrop").joinpath("data/paper_airdrop.yaml")))
 
 
-def read_yaml(path: str | Path) -> dict:
-    """Read a YAML mapping with ``yaml.safe_load``; syntax errors name the line."""
+def read_source(path: str | Path) -> tuple[dict, Source]:
+    """Read a YAML mapping with the YAML 1.2 safe loader and keep its marks.
+
+    Returns
+    -------
+    (dict, Source) : the plain data and its source (text, node tree) for ``file:line:column`` messages.
+
+    Raises
+    ------
+    InputError
+        A missing or unreadable file, a syntax error, a tag, a duplicate key or a document that is not a
+        mapping; the message names the file and, where there is one, the line and column.
+    """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: file not found")
@@ -32,78 +41,36 @@ def read_yaml(path: str | Path) -> dict:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: cannot read ({exc})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.constructor.ConstructorError as exc:
-        mark = exc.problem_mark
-        where = f" (line {mark.line + 1})" if mark else ""
-        raise InputError(f"{path}{where}: YAML tag not allowed: {exc.problem}; scenarios are plain data") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "somewhere"
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise InputError(f"{path}: YAML syntax error at {where}: {problem}") from None
+    data, src = load_source(text, str(path))
     if not isinstance(data, dict):
         raise InputError(f"{path}: the scenario must be a YAML mapping (key: value), got {type(data).__name__}")
-    return data
+    return data, src
 
 
-def _field_names(model) -> list[str]:
-    return list(model.model_fields) if isinstance(model, type) and issubclass(model, BaseModel) else []
+def read_yaml(path: str | Path) -> dict:
+    """Read a YAML mapping (YAML 1.2 core schema, safe loader); errors name the file, line and column."""
+    return read_source(path)[0]
 
 
-def _submodel(model, key):
-    """The pydantic model found at ``key`` under ``model`` (through lists, optionals, unions)."""
-    if not (isinstance(model, type) and issubclass(model, BaseModel)) or key not in model.model_fields:
-        return None
-    ann = model.model_fields[key].annotation
-    return ann
-
-
-def _unwrap(ann, key=None):
-
-    origin = typing.get_origin(ann)
-    if origin is Annotated:
-        return _unwrap(typing.get_args(ann)[0], key)
-    if origin in (Union, types.UnionType):
-        models = [a for a in typing.get_args(ann) if a is not type(None)]
-        for m in models:
-            m = _unwrap(m)
-            if isinstance(m, type) and issubclass(m, BaseModel) and "model" in m.model_fields:
-                lit = typing.get_args(m.model_fields["model"].annotation)
-                if key is not None and key in lit:
-                    return m
-        return _unwrap(models[0]) if len(models) == 1 else models
-    if origin in (list, dict):
-        return ann
-    return ann
-
-
-def _allowed_keys(loc: tuple) -> list[str]:
-
-    cur: Any = Scenario
-    for part in loc[:-1]:
-        if isinstance(part, int):
+def _printable_loc(loc: tuple, data) -> tuple:
+    """The error location without pydantic's union tags (``'(distribution)'``, a discriminator value)."""
+    out = []
+    node = data
+    for part in loc:
+        if isinstance(part, str) and (part.startswith("(") or part in ("function-after", "function-before", "function-wrap")):
             continue
-        if isinstance(cur, list):  # union: the part is the discriminator tag
-            picked = [m for m in cur if isinstance(m, type) and "model" in m.model_fields and part in typing.get_args(m.model_fields["model"].annotation)]
-            if picked:
-                cur = picked[0]
-                continue
-            return []
-        ann = _submodel(cur, part)
-        if ann is None:
-            return []
-        ann = _unwrap(ann)
-        while typing.get_origin(ann) in (list,):
-            ann = _unwrap(typing.get_args(ann)[0])
-        cur = ann
-    if isinstance(cur, list):
-        keys = set()
-        for m in cur:
-            keys.update(_field_names(m))
-        return sorted(keys)
-    return _field_names(cur)
+        if isinstance(part, str) and isinstance(node, dict) and part not in node and node.get("model") == part:
+            continue  # the tag of a union discriminated by ``model``
+        if isinstance(part, str) and isinstance(node, list):
+            continue
+        out.append(part)
+        if isinstance(node, dict):
+            node = node.get(part)
+        elif isinstance(node, list) and isinstance(part, int) and -len(node) <= part < len(node):
+            node = node[part]
+        else:
+            node = None
+    return tuple(out)
 
 
 def _loc_text(loc, data) -> str:
@@ -111,7 +78,7 @@ def _loc_text(loc, data) -> str:
     parts = []
     node = data
     for part in loc:
-        if isinstance(part, int) and isinstance(node, list) and part < len(node):
+        if isinstance(part, int) and isinstance(node, list) and -len(node) <= part < len(node):
             item = node[part]
             parts.append(str(item.get("name", part)) if isinstance(item, dict) else str(part))
             node = item
@@ -121,41 +88,55 @@ def _loc_text(loc, data) -> str:
     return ".".join(parts)
 
 
-def format_validation_error(exc: ValidationError, data: dict, source: str) -> str:
+def _message(err: dict) -> tuple[tuple, str]:
+    """(extra location, message) of one pydantic error."""
+    exc = (err.get("ctx") or {}).get("error")
+    if isinstance(exc, PathError):
+        return exc.loc, exc.message
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    if err["type"] == "union_tag_invalid":
+        return ("model",), msg
+    if err["type"] not in ("missing",) and "input" in err and not isinstance(err["input"], (dict, list)):
+        msg += f" (got {err['input']!r})"
+    return (), msg
+
+
+def where_is(source: Source | None, loc: tuple, dotted: str, fallback: str) -> str:
+    """The message prefix of an error at ``loc``: ``file:line:column`` of its key, ``--set PATH`` when
+    an override put the value there, or ``fallback``."""
+    if source is None:
+        return fallback
+    ov = source.override_for(dotted)
+    if ov is not None:
+        return f"{source.file}: --set {ov}"
+    return source.locate(loc) or fallback
+
+
+def format_validation_error(exc: ValidationError, data: dict, source: str, marks: Source | None = None) -> str:
+    """One line per error: ``FILE:LINE:COLUMN: dotted.path: what is wrong (and what is allowed)``."""
     lines = []
-    for err in exc.errors()[:8]:
-        loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p in ("function-after", "function-before")))
-        # drop discriminator tags from the printed path
-        printable = []
-        node = data
-        for part in loc:
-            if isinstance(node, dict) and isinstance(part, str) and part not in node and node.get("model") == part:
-                continue
-            printable.append(part)
-            node = node.get(part) if isinstance(node, dict) else (node[part] if isinstance(node, list) and isinstance(part, int) and part < len(node) else None)
-        where = _loc_text(tuple(printable), data) or "(top level)"
-        if err["type"] == "extra_forbidden":
-            allowed = _allowed_keys(loc)
-            hint = difflib.get_close_matches(str(loc[-1]), allowed, n=1, cutoff=0.5)
-            msg = "unknown key" + (f"; did you mean '{hint[0]}'?" if hint else "") + (f" (allowed: {', '.join(allowed)})" if allowed else "")
-        elif err["type"] == "union_tag_invalid":
-            msg = err["msg"]
-        else:
-            msg = err["msg"]
-            if err["type"] not in ("missing",) and "input" in err and not isinstance(err["input"], (dict, list)):
-                msg += f" (got {err['input']!r})"
-        lines.append(f"{source}: {where}: {msg}")
-    if len(exc.errors()) > 8:
-        lines.append(f"... and {len(exc.errors()) - 8} more")
+    errors = exc.errors()
+    for err in errors[:8]:
+        extra, msg = _message(err)
+        loc = _printable_loc(tuple(err["loc"]), data) + extra
+        where = _loc_text(loc, data) or "(top level)"
+        prefix = where_is(marks, loc, where, source)
+        lines.append(f"{prefix}: {msg}" if prefix.endswith(f"--set {where}") else f"{prefix}: {where}: {msg}")
+    if len(errors) > 8:
+        lines.append(f"... and {len(errors) - 8} more")
     return "\n".join(lines)
 
 
-
-def validate_data(data: dict, source: str = "scenario") -> Scenario:
+def validate_data(data: dict, source: str = "scenario", marks: Source | None = None) -> Scenario:
+    """Validate a raw scenario mapping; an InputError names each bad key (with its line when ``marks``)."""
     try:
-        return Scenario.model_validate(data)
+        scen = Scenario.model_validate(data)
     except ValidationError as exc:
-        raise InputError(format_validation_error(exc, data, source)) from None
+        raise InputError(format_validation_error(exc, data, source, marks)) from None
+    scen._source = marks
+    return scen
 
 
 def load_scenario(path: str | Path | None = None, overrides: list[str] | None = None) -> tuple[Scenario, Path, dict]:
@@ -164,14 +145,39 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] | None = 
     Returns
     -------
     (Scenario, base_dir, raw) : the validated scenario, the folder its table files are relative to,
-    and the raw mapping after overrides.
+    and the raw mapping after overrides. The scenario keeps its :class:`~airdrop.scenario.yaml12.Source`
+    (``scen._source``) for messages that name a line and for comment-preserving writes.
     """
     path = Path(path) if path is not None else default_scenario_path()
-    data = read_yaml(path)
-    for key, value in parse_overrides(overrides):
-        set_path(data, key, value)
-    scen = validate_data(data, str(path))
+    data, src = read_source(path)
+    items = parse_overrides(overrides)
+    for key, value in items:
+        try:
+            set_path(data, key, value)
+        except InputError as exc:
+            at = src.locate(key)
+            raise InputError(f"{exc} [{key.split('.')[0]} is at {at}]" if at else str(exc)) from None
+    src.overrides = [k for k, _ in items]
+    scen = validate_data(data, str(path), src)
     return scen, path.resolve().parent, data
+
+
+@contextlib.contextmanager
+def located(scen: Scenario):
+    """Re-raise an InputError whose message starts with a scenario path (``dispersions.X.normal: ...``)
+    with the file, line and column of that path in front (when the scenario came from a file)."""
+    try:
+        yield
+    except InputError as exc:
+        src = getattr(scen, "_source", None)
+        text = str(exc)
+        head = text.split(": ", 1)[0]
+        if src is None or " " in head or ":" in head:
+            raise
+        where = where_is(src, tuple(split_dotted(head)), head, "")
+        if not where:
+            raise
+        raise InputError(f"{where}: {text}") from None
 
 
 def scenario_dict(scen: Scenario) -> dict:

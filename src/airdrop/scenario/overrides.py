@@ -9,11 +9,13 @@ from typing import Any
 import yaml
 
 from ..errors import InputError
+from .yaml12 import loads
 
 
 def _parse_value(text: str):
+    """A ``--set`` value read as YAML 1.2 (``1e-3`` a number, ``no`` a string); text when it is not YAML."""
     try:
-        return yaml.safe_load(text)
+        return loads(text)
     except yaml.YAMLError:
         return text
 

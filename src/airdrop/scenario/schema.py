@@ -11,14 +11,10 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, PrivateAttr, model_validator
 
-PositiveFloat = Annotated[float, Field(gt=0)]
-NonNegFloat = Annotated[float, Field(ge=0)]
-
-
-class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_default=True)
+from .base import NonNegFloat, PathError, PositiveFloat, Strict, unknown_key_message  # noqa: F401  (re-exported)
+from .sections import AsWritten, Correlation, DispersionEntry, Identification, KeepRaw
 
 
 # ----------------------------------------------------------------------------- environment
@@ -317,9 +313,10 @@ class Scenario(Strict):
     solver: Solver = Field(default_factory=Solver)
     output: Output = Field(default_factory=Output)
     sensors: dict[str, Sensor] | None = None
-    dispersions: dict[str, dict[str, Any]] | None = None
-    correlations: list[dict[str, Any]] | None = None
-    identification: dict[str, Any] | list[dict[str, Any]] | None = None
+    dispersions: Annotated[dict[str, DispersionEntry] | None, KeepRaw, AsWritten] = None
+    correlations: Annotated[list[Correlation] | None, KeepRaw, AsWritten] = None
+    identification: Annotated[Identification | None, KeepRaw, AsWritten] = None
+    _source: Any = PrivateAttr(default=None)  # yaml12.Source of the file it was loaded from
 
     @model_validator(mode="after")
     def _references(self):
@@ -327,28 +324,32 @@ class Scenario(Strict):
 
         for ch in self.sensors or {}:
             if ch not in TRAJ_COLUMNS or ch in ("time_s", "stage"):
-                raise ValueError(f"sensors.{ch}: not a trajectory channel (allowed: {', '.join(TRAJ_COLUMNS[1:-1])})")
+                raise PathError(("sensors", ch), f"not a trajectory channel (allowed: {', '.join(TRAJ_COLUMNS[1:-1])})")
+        if self.release.altitude_m <= self.environment.ground_altitude_m:
+            raise PathError(("release", "altitude_m"), f"{self.release.altitude_m:g} m must be above "
+                            f"environment.ground_altitude_m ({self.environment.ground_altitude_m:g} m): both are "
+                            "heights above sea level, and the flight ends at the ground")
         names = [c.name for c in self.parachutes]
-        dup = {n for n in names if names.count(n) > 1}
-        if dup:
-            raise ValueError(f"parachutes: duplicate name(s) {sorted(dup)}")
+        for i, n in enumerate(names):
+            if n in names[:i]:
+                raise PathError(("parachutes", i, "name"), f"duplicate parachute name '{n}'")
         events = [e.name for e in self.sequence]
-        dup = {n for n in events if events.count(n) > 1}
-        if dup:
-            raise ValueError(f"sequence: duplicate event name(s) {sorted(dup)}")
-        for e in self.sequence:
+        for i, n in enumerate(events):
+            if n in events[:i]:
+                raise PathError(("sequence", i, "name"), f"duplicate event name '{n}'")
+        for i, e in enumerate(self.sequence):
             for key in ("deploy", "release"):
-                for n in getattr(e, key):
+                for j, n in enumerate(getattr(e, key)):
                     if n not in names:
-                        raise ValueError(f"sequence.{e.name}.{key}: unknown parachute '{n}' (known: {', '.join(names) or 'none'})")
+                        raise PathError(("sequence", i, key, j), f"unknown parachute '{n}' (known: {', '.join(names) or 'none'})")
             for n in e.reef:
                 if n not in names:
-                    raise ValueError(f"sequence.{e.name}.reef: unknown parachute '{n}' (known: {', '.join(names) or 'none'})")
-            for ref, what in ((e.when.after.event if e.when.after else None, "when.after.event"), (e.when.armed_by, "when.armed_by")):
+                    raise PathError(("sequence", i, "reef", n), f"unknown parachute '{n}' (known: {', '.join(names) or 'none'})")
+            for ref, what in ((e.when.after.event if e.when.after else None, ("after", "event")), (e.when.armed_by, ("armed_by",))):
                 if ref is not None and ref not in events:
-                    raise ValueError(f"sequence.{e.name}.{what}: unknown event '{ref}' (known: {', '.join(events)})")
+                    raise PathError(("sequence", i, "when", *what), f"unknown event '{ref}' (known: {', '.join(events)})")
                 if ref == e.name:
-                    raise ValueError(f"sequence.{e.name}.{what}: an event cannot wait for itself")
+                    raise PathError(("sequence", i, "when", *what), "an event cannot wait for itself")
         # cycles through after/armed_by
         deps = {e.name: {d for d in ((e.when.after.event if e.when.after else None), e.when.armed_by) if d} for e in self.sequence}
         state: dict[str, int] = {}
@@ -356,7 +357,7 @@ class Scenario(Strict):
         def visit(n, path):
             if state.get(n) == 1:
                 cyc = path[path.index(n):] + [n]
-                raise ValueError(f"sequence: events wait for each other in a cycle: {' -> '.join(cyc)}")
+                raise PathError(("sequence", events.index(n), "when"), f"events wait for each other in a cycle: {' -> '.join(cyc)}")
             if state.get(n) == 2:
                 return
             state[n] = 1
@@ -367,4 +368,3 @@ class Scenario(Strict):
         for n in deps:
             visit(n, [])
         return self
-

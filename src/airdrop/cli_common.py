@@ -1,0 +1,119 @@
+"""What every ``airdrop`` command shares: option definitions, choice enums, output and the scenario loader.
+
+A command is one function in :mod:`airdrop.cli` whose parameters use these definitions
+(``quiet: bool = QuietOpt``) and whose body calls a job and then :meth:`Ui.result`. Output rules:
+
+* stdout carries the result: a few human lines, or with ``--json`` the summary as strict JSON and
+  nothing else (for CI); ``-q`` prints no human lines (``--json`` still prints its JSON);
+* stderr carries progress (when it is a terminal, or always with ``-v``) and errors;
+* exit codes: 0 ok, 2 bad input (usage errors too), 1 internal error or a run that could not complete.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from enum import Enum
+from pathlib import Path
+from typing import Callable, NoReturn
+
+import typer
+
+from .importers import KINDS
+
+
+def choices(name: str, values) -> type[Enum]:
+    """A str Enum of ``values`` (so ``--help`` lists them and click rejects others with exit 2)."""
+    return Enum(name, {v: v for v in values}, type=str)
+
+
+ImportKind = choices("ImportKind", KINDS)
+Backend = choices("Backend", ("loky", "dask"))  # as montecarlo.runner._check_options accepts
+SolverMethod = choices("SolverMethod", ("auto", "explicit", "rosenbrock"))  # as scenario.schema.Solver.method
+ExportFormat = choices("ExportFormat", ("geojson", "kml", "csv"))
+
+ScenarioArg = typer.Argument(None, help="Scenario YAML file (default: the packaged paper_airdrop.yaml).",
+                             show_default=False)
+SetOpt = typer.Option(None, "--set", help="Override a scenario value: PATH=VALUE (repeatable), list items by name, "
+                      "e.g. parachutes.main.cd=0.7 or sequence.test_eject.when.dynamic_pressure_pa=800.")
+OutOpt = typer.Option(..., "--out", help="Output folder (must not already hold results unless --overwrite).")
+OverwriteOpt = typer.Option(False, "--overwrite", help="Replace results already in --out.")
+PlotsOpt = typer.Option(False, "--plots", help="Also write PNG figures.")
+QuietOpt = typer.Option(False, "--quiet", "-q", help="Print nothing but errors (and the --json output); no progress.")
+VerboseOpt = typer.Option(False, "--verbose", "-v", help="More detail, and progress on stderr even when it is not a terminal.")
+JsonOpt = typer.Option(False, "--json", help="Print the summary as JSON on stdout and nothing else there (for CI).")
+SolverOpt = typer.Option(None, "--solver", help="Integration method (shortcut for --set solver.method=...).",
+                         show_default=False)
+
+
+def echo_json(obj) -> None:
+    """Print ``obj`` as strict JSON (NaN -> null, numpy scalars as numbers) on stdout."""
+    from .output.io import _clean_nan, _json_default
+
+    typer.echo(json.dumps(_clean_nan(json.loads(json.dumps(obj, default=_json_default))), indent=2))
+
+
+@dataclass
+class Ui:
+    """A command's output settings (``-q``, ``-v``, ``--json``)."""
+
+    quiet: bool = False
+    verbose: bool = False
+    json: bool = False
+
+    def __post_init__(self):
+        if self.quiet and self.verbose:
+            from .errors import InputError
+
+            raise InputError("-q/--quiet and -v/--verbose exclude each other")
+
+    def progress(self) -> Callable[[str], None] | None:
+        """A progress printer (stderr), or None when progress is off."""
+        if self.quiet or not (self.verbose or sys.stderr.isatty()):
+            return None
+        return lambda msg: typer.echo(msg, err=True)
+
+    def say(self, *lines: str) -> None:
+        """Human result lines on stdout (not with -q or --json)."""
+        if not (self.quiet or self.json):
+            for line in lines:
+                typer.echo(line)
+
+    def detail(self, *lines: str) -> None:
+        """Lines printed only with -v (on stdout, not with --json)."""
+        if self.verbose:
+            self.say(*lines)
+
+    def result(self, summary, *lines: str) -> None:
+        """The command's result: ``summary`` as JSON with --json, else ``lines``."""
+        if self.json:
+            echo_json(summary)
+        else:
+            self.say(*lines)
+
+    def fail(self, message: str, code: int = 1) -> NoReturn:
+        """Print ``error: message`` on stderr and exit with ``code`` (always shown, also with -q)."""
+        typer.echo(f"error: {message}", err=True)
+        sys.exit(code)  # not typer.Exit: main() runs click with standalone_mode=False, which returns its code
+
+
+def with_solver(set_: list[str] | None, solver) -> list[str] | None:
+    """``--set`` items with ``--solver METHOD`` added as ``solver.method=METHOD``."""
+    if solver is None:
+        return set_
+    return [*(set_ or []), f"solver.method={solver.value}"]
+
+
+def _load(scenario: Path | None, set_: list[str] | None):
+    """The one scenario loader of the CLI: (Scenario, base folder, compiled scenario)."""
+    from .scenario import load_scenario
+    from .scenario.compile import compile_scenario
+
+    scen, base, _ = load_scenario(scenario, set_)
+    return scen, base, compile_scenario(scen, base)
+
+
+def outputs_line(out: Path, names: list[str]) -> str:
+    """'results in OUT/ (a, b, c)'."""
+    return f"results in {out}/ ({', '.join(names)})"
