@@ -87,6 +87,8 @@ def _in_flow(chain) -> bool:
 
 
 def _splice(text: str, start: int, end: int, new: str) -> str:
+    if start > 0 and text[start - 1] == ":" and new and new[0] not in " \n":
+        new = " " + new  # an empty value right after "key:"
     return text[:start] + new + text[end:]
 
 
@@ -248,8 +250,11 @@ def update_yaml_text(text: str, changes: dict) -> str:
             node = chain[-1][1] if chain else root
             text = _insert(text, chain, node, parts[used:], value)
     data = yaml.load(text, Loader=Loader)  # noqa: S506 - a SafeLoader subclass
-    for path, value in changes.items():
-        found, got = lookup(data, _parts(path))
+    paths = [_parts(p) for p in changes]
+    for k, (path, value) in enumerate(changes.items()):
+        if any(later == paths[k][:len(later)] for later in paths[k + 1:]):
+            continue  # replaced by a later change
+        found, got = lookup(data, paths[k])
         if found and isinstance(got, dict) and isinstance(value, dict) and "name" in got and "name" not in value:
             got = {k: v for k, v in got.items() if k != "name"}  # a list item appended by its name
         if not found or not _same(got, value):
