@@ -119,6 +119,11 @@ def test_dispersion_and_identification_errors_name_their_line(tmp_path):
     r = run_cli("validate", p)
     assert r.returncode == 2 and _located(r.stderr, p, len(ident.splitlines()), 5), r.stderr
     assert "identification.s1.windoww: unknown key; did you mean 'window'?" in r.stderr
+    box = base + "identification:\n  - name: s1\n    params: {parachutes.main.cd: [1.5, 0.5]}\n    channels: [v_up_mps]\n"
+    p.write_text(box)
+    r = run_cli("validate", p)
+    assert r.returncode == 2 and _located(r.stderr, p, len(box.splitlines()) - 1, 5), r.stderr  # at params, by the parser
+    assert "lower bound must be below the upper bound" in r.stderr
 
 
 def test_reference_errors_and_duplicate_keys_are_located(tmp_path):
@@ -329,3 +334,39 @@ def test_schema_covers_dispersions_and_identification():
     from airdrop.scenario.sections import DIST_KINDS
 
     assert DIST_KINDS == KINDS
+
+
+def test_import_writes_parquet_metadata_and_prints_json(tmp_path):
+    src = ROOT / "tests" / "fixtures" / "importers" / "avaps_D20240811_141701_trim.2"
+    r = run_cli("import", "avaps", src, "--out", tmp_path / "i", "--json")
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    assert summary["kind"] == "avaps"
+    schema = pq.read_schema(tmp_path / "i" / "measured.parquet")
+    units = json.loads(schema.metadata[b"airdrop.units"])
+    assert set(units) == set(schema.names) and units["pressure_pa"] == "Pa" and units["temperature_k"] == "K"
+    assert [c for c, u in units.items() if u == "unknown"] == []
+    name = loads((tmp_path / "i" / "scenario.yaml").read_text())["name"]
+    assert schema.metadata[b"airdrop.scenario"].decode() == name
+
+
+def test_json_schema_accepts_the_packaged_scenario_and_rejects_typos():
+    jsonschema = pytest.importorskip("jsonschema")  # in the test extra
+    from airdrop.scenario import Scenario, read_yaml
+
+    r = run_cli("schema")
+    schema = json.loads(r.stdout)
+    assert schema == json.loads(json.dumps(Scenario.model_json_schema()))
+    data = read_yaml(ROOT / "scenarios" / "paper_airdrop.yaml")
+    jsonschema.validate(data, schema)  # the whole file, dispersions and identification included
+    for path, bad in ((("dispersions", "vehicle.mass_kg"), {"normall": {"sigma": 1}}),
+                      (("dispersions", "vehicle.mass_kg"), {"normal": {"sigma": 1}, "uniform": [0, 1]}),
+                      (("correlations",), [{"between": ["a", "b"], "rho": 1.5}]),
+                      (("identification",), [{"params": {"x": [0, 1]}, "channels": ["v_up_mps"], "windoww": [1, 2]}])):
+        d = json.loads(json.dumps(data))
+        node = d
+        for p in path[:-1]:
+            node = node[p]
+        node[path[-1]] = bad
+        with pytest.raises(jsonschema.ValidationError):
+            jsonschema.validate(d, schema)

@@ -112,6 +112,12 @@ def validate(scenario: Optional[Path] = ScenarioArg, set_: Optional[List[str]] =
         from .montecarlo.dispersion import parse_dispersions
 
         factors = len(parse_dispersions(scen, comp).factors)
+    if scen.identification is not None:
+        from .identify.options import stages_from_section
+        from .scenario import located
+
+        with located(scen):
+            stages_from_section(scen.identification)
     summary = {"scenario": str(scenario or "default scenario"), "name": scen.name, "valid": True,
                "parachutes": len(scen.parachutes), "events": len(scen.sequence), "parameters": len(comp.index),
                "dispersed": factors}

@@ -85,7 +85,7 @@ _SUFFIX_UNITS = (
 # dimensionless quantities (ratios, coefficients, indices, codes)
 _DIMENSIONLESS = {"cd", "cmq", "mach", "stage", "sample", "status", "gain", "exponent", "initial_ratio", "density_scale",
                   "scale", "k11", "k33", "k66", "projected_diameter_ratio", "mach2", "reynolds_slope", "turbulence_seed",
-                  "seed", "rho"}
+                  "seed", "rho", "gps_satellites", "satellites", "equilibrating"}
 
 
 def column_unit(name: str) -> str:
@@ -98,8 +98,8 @@ def column_unit(name: str) -> str:
     leaf = parts[-1]
     if len(parts) > 2 and parts[-2] == "reef":
         return "1"
-    if leaf in _DIMENSIONLESS:
-        return "1"
+    if leaf in _DIMENSIONLESS or leaf.startswith("is_") or leaf.endswith(("_flag", "_count", "_index")):
+        return "1"  # ratios, coefficients, counts, flags
     if leaf in ("error", "reason", "name", "source"):
         return "text"
     for suffix, unit in _SUFFIX_UNITS:
@@ -163,7 +163,10 @@ def prepare_out_dir(out: str | os.PathLike, products: list[str], overwrite: bool
                 f"--out {out}: already holds results ({', '.join(present)}); "
                 "choose another folder or pass --overwrite"
             )
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out {out}: cannot create the folder ({exc.strerror or exc})") from None
     return out
 
 

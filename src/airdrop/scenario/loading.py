@@ -171,8 +171,8 @@ def located(scen: Scenario):
     except InputError as exc:
         src = getattr(scen, "_source", None)
         text = str(exc)
-        head = text.split(": ", 1)[0]
-        if src is None or " " in head or ":" in head:
+        head = text.split(": ", 1)[0].split(" ", 1)[0]  # 'identification.s1.params parachutes.x=1:0' -> the path
+        if src is None or ":" in head or head.startswith("-"):
             raise
         where = where_is(src, tuple(split_dotted(head)), head, "")
         if not where:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import difflib
 from typing import Annotated, Any, Optional, Union
 
-from pydantic import Discriminator, Field, PlainSerializer, StrictFloat, Tag, WrapValidator
+from pydantic import ConfigDict, Discriminator, Field, PlainSerializer, StrictFloat, Tag, WrapValidator
 from typing_extensions import TypeAliasType
 
 from .base import Strict
@@ -78,6 +78,8 @@ Uniform = Annotated[Union[Annotated[UniformArgs, Tag("(bounds)")],
 class Dispersion(Strict):
     """One marginal distribution of a parameter: give exactly one kind, e.g. ``{normal: {sigma: 2}}``,
     ``{uniform: [0, 360]}``."""
+
+    model_config = ConfigDict(json_schema_extra={"minProperties": 1, "maxProperties": 1})
 
     normal: NormalArgs | None = None
     truncated_normal: TruncatedNormalArgs | None = None

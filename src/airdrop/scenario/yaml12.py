@@ -193,8 +193,25 @@ class Source:
 
     file: str
     text: str
-    root: Any
+    root: Any = field(default=None, compare=False, repr=False)
     overrides: list[str] = field(default_factory=list)
+
+    def __getstate__(self):
+        # the node tree is rebuilt from the text on demand: a scenario sent to worker processes stays small
+        return {"file": self.file, "text": self.text, "root": None, "overrides": self.overrides}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+
+    def tree(self):
+        """The composed node tree (composed again from the text after unpickling)."""
+        if self.root is None and self.text:
+            loader = Loader(self.text)
+            try:
+                self.root = loader.get_single_node()
+            finally:
+                loader.dispose()
+        return self.root
 
     def walk(self, parts) -> tuple[list[tuple[Any, Any]], int]:
         """The (key node, value node) pairs along ``parts`` as deep as the file goes, and how many of
@@ -204,7 +221,7 @@ class Source:
         parts are matched greedily: the longest run of parts that names a key wins.
         """
         out: list[tuple[Any, Any]] = []
-        node = self.root
+        node = self.tree()
         parts = list(parts)
         i = 0
         while i < len(parts) and node is not None:
@@ -231,7 +248,7 @@ class Source:
 
     def locate(self, parts) -> str | None:
         """``'file:line:column'`` of the deepest key along ``parts`` that the file holds (None: none)."""
-        if self.root is None:
+        if self.tree() is None:
             return None
         parts = split_dotted(parts) if isinstance(parts, str) else list(parts)
         chain, _ = self.walk(parts)

@@ -299,7 +299,7 @@ def rewrite_scenario(scen, new_raw: dict, header: str = "") -> str:
     from .loading import scenario_dict
 
     src = getattr(scen, "_source", None)
-    if src is None or src.root is None:
+    if src is None or src.tree() is None:
         return header + dumps(new_raw)
     changes = dict(diff_paths(scenario_dict(scen), new_raw))
     for ov in src.overrides:  # values --set gave are not in the file yet
