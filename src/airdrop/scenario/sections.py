@@ -15,10 +15,10 @@ from __future__ import annotations
 import difflib
 from typing import Annotated, Any, Optional, Union
 
-from pydantic import ConfigDict, Discriminator, Field, PlainSerializer, StrictFloat, Tag, WrapValidator
+from pydantic import ConfigDict, Discriminator, Field, PlainSerializer, StrictFloat, Tag, WrapValidator, model_validator
 from typing_extensions import TypeAliasType
 
-from .base import Strict
+from .base import PathError, Strict
 
 DIST_KINDS = ("normal", "truncated_normal", "uniform", "lognormal")  # as airdrop.montecarlo.dispersion.KINDS
 
@@ -81,19 +81,38 @@ class Dispersion(Strict):
 
     model_config = ConfigDict(json_schema_extra={"minProperties": 1, "maxProperties": 1})
 
+    @model_validator(mode="before")
+    @classmethod
+    def _known_keys(cls, data):  # the parser's wording: an unknown key here is an unknown distribution
+        if isinstance(data, dict):
+            for key in data:
+                if key not in cls.model_fields:
+                    hint = difflib.get_close_matches(str(key), DIST_KINDS, n=1)
+                    raise PathError((str(key),), f"unknown distribution '{key}'" + (f"; did you mean '{hint[0]}'?" if hint else "")
+                                    + f" (allowed: {', '.join(DIST_KINDS)})")
+        return data
+
     normal: NormalArgs | None = None
     truncated_normal: TruncatedNormalArgs | None = None
     uniform: Uniform | None = None
     lognormal: LognormalArgs | None = None
 
 
+def _names_kind(v) -> bool:
+    """A mapping with a key that is (or nearly is: a misspelling) a distribution kind."""
+    return isinstance(v, dict) and (any(k in DIST_KINDS for k in v)
+                                    or any(difflib.get_close_matches(str(k), DIST_KINDS, n=1, cutoff=0.75) for k in v))
+
+
+def _is_section(v) -> bool:
+    """A mapping of further path parts down to distributions (``vehicle: {mass_kg: {normal: ...}}``)."""
+    return (isinstance(v, dict) and bool(v) and not _names_kind(v)
+            and all(_names_kind(x) or _is_section(x) for x in v.values()))
+
+
 def _entry_kind(v) -> str:
-    """A distribution when a key is (or nearly is) a distribution kind; a section of further paths
-    when every value is a mapping (``vehicle: {mass_kg: {normal: ...}}``)."""
-    if isinstance(v, dict) and v and not any(difflib.get_close_matches(str(k), DIST_KINDS, n=1, cutoff=0.75) for k in v) \
-            and all(isinstance(x, dict) for x in v.values()):
-        return "(section)"
-    return "(distribution)"
+    """A section of further paths, or else a distribution (whose errors then name the bad kind)."""
+    return "(section)" if _is_section(v) else "(distribution)"
 
 
 DispersionEntry = TypeAliasType(
