@@ -370,3 +370,15 @@ def test_json_schema_accepts_the_packaged_scenario_and_rejects_typos():
         node[path[-1]] = bad
         with pytest.raises(jsonschema.ValidationError):
             jsonschema.validate(d, schema)
+
+
+@pytest.mark.parametrize("name, unit", [
+    ("qbar_pa", "Pa"), ("v_up_mps", "m/s"), ("vehicle.inertia_kgm2.1", "kg m^2"), ("sequence.main_deploy.reef.main", "1"),
+    ("environment.wind.shear_mps_per_km", "(m/s)/km"), ("parachutes.main.area_m2", "m^2"), ("force_n_residual", "N"),
+    ("test_eject_pitot_qbar_pa", "Pa"), ("temperature_k", "K"), ("rates_dps", "deg/s"), ("error", "text"),
+    ("parachutes.main.cd", "1"), ("mystery", "unknown"),
+])
+def test_column_units_follow_the_si_name_suffixes(name, unit):
+    from airdrop.output.io import column_unit
+
+    assert column_unit(name) == unit

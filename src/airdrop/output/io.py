@@ -96,11 +96,14 @@ def column_unit(name: str) -> str:
     while len(parts) > 1 and parts[-1].lstrip("-").isdigit():
         parts.pop()  # vehicle.inertia_kgm2.1: an element of a vector
     leaf = parts[-1]
+    for role in ("_measured", "_simulated", "_residual"):  # identify's fit.parquet: v_up_mps_residual
+        if leaf.endswith(role):
+            leaf = leaf[: -len(role)]
     if len(parts) > 2 and parts[-2] == "reef":
         return "1"
     if leaf in _DIMENSIONLESS or leaf.startswith("is_") or leaf.endswith(("_flag", "_count", "_index")):
         return "1"  # ratios, coefficients, counts, flags
-    if leaf in ("error", "reason", "name", "source"):
+    if leaf in ("error", "reason", "name", "source", "stages"):
         return "text"
     for suffix, unit in _SUFFIX_UNITS:
         if leaf.endswith(suffix):
