@@ -209,7 +209,7 @@ def test_update_keeps_comments_and_reads_back_the_intended_mapping():
     assert loads(new) == expected
     # lines not touched are byte-identical
     for line in ("  inertia_kgm2: [10, 20, 20]", "  - name: main        # the only canopy", "# events follow",
-                 "    cd: 0.7616           # from the manual"):
+                 "    cd: 0.7616        # from the manual"):  # the comment keeps its column
         assert line in new.splitlines()
 
 
@@ -382,3 +382,27 @@ def test_column_units_follow_the_si_name_suffixes(name, unit):
     from airdrop.output.io import column_unit
 
     assert column_unit(name) == unit
+
+
+def test_every_parameter_of_the_packaged_scenario_edited_in_place(tmp_path):
+    """Each dotted parameter path (`airdrop params`) changed in the file's text: the reloaded scenario
+    compiles to exactly the intended values, and every comment is still there, in its column."""
+    import numpy as np
+
+    src = ROOT / "scenarios" / "paper_airdrop.yaml"
+    scen, base, _ = load_scenario(src)
+    comp = compile_scenario(scen, base)
+    rng = np.random.default_rng(3)
+    changes = {path: round(float(comp.p[slot]) * (1 - 0.01 * rng.uniform(0.1, 1)) + 0.001, 6)
+               for path, slot in comp.index.items() if not path.startswith("release.rates_dps")}  # not in the file
+    assert len(changes) > 60
+    text = src.read_text()
+    new = update_yaml_text(text, changes)
+    again, _, _ = load_scenario(_write(tmp_path / "s.yaml", new))
+    comp2 = compile_scenario(again, base)
+    assert {k: float(comp2.p[comp2.index[k]]) for k in changes} == changes
+    cols = [(m.group(0), m.start() - text.rfind("\n", 0, m.start())) for m in re.finditer(r"#.*$", text, re.M)]
+    cols2 = [(m.group(0), m.start() - new.rfind("\n", 0, m.start())) for m in re.finditer(r"#.*$", new, re.M)]
+    assert [c for c, _ in cols2] == [c for c, _ in cols]
+    moved = [c for (c, k), (_, k2) in zip(cols, cols2) if k != k2]
+    assert len(moved) <= 10, moved  # only where the new value is longer than the gap before the comment

@@ -89,6 +89,10 @@ def _in_flow(chain) -> bool:
 def _splice(text: str, start: int, end: int, new: str) -> str:
     if start > 0 and text[start - 1] == ":" and new and new[0] not in " \n":
         new = " " + new  # an empty value right after "key:"
+    gap = len(text[end:]) - len(text[end:].lstrip(" "))
+    if "\n" not in new and "\n" not in text[start:end] and text[end + gap:end + gap + 1] == "#":
+        # keep a trailing comment in its column where the new value leaves room
+        end, new = end + gap, new + " " * max(1, gap - (len(new) - (end - start)))
     return text[:start] + new + text[end:]
 
 
@@ -132,6 +136,8 @@ def _insert(text: str, chain, node, rest: list, value) -> str:
             item = {"name": head, **(_nest(rest[1:], value) if len(rest) > 1 else value)} \
                 if isinstance(head, str) else _nest(rest[1:], value)
         return _append_item(text, chain, node, item)
+    if any(isinstance(r, int) or str(r).lstrip("-").isdigit() for r in rest):
+        raise ValueError(f"cannot create list item {'.'.join(map(str, rest))} under a key the file lacks; give the whole list")
     head, sub = str(rest[0]), (_nest(rest[1:], value) if len(rest) > 1 else value)
     if node.flow_style or _in_flow(chain + [(None, node)]):
         close = node.end_mark.index - 1
