@@ -258,9 +258,9 @@ class Source:
         return f"{self.file}:{mark.line + 1}:{mark.column + 1}"
 
     def override_for(self, dotted: str) -> str | None:
-        """The ``--set`` path that set ``dotted`` or one of its parents or children, if any."""
+        """The ``--set`` path that set ``dotted`` or one of its parents, if any."""
         for ov in self.overrides:
-            if dotted == ov or dotted.startswith(ov + ".") or ov.startswith(dotted + "."):
+            if dotted == ov or dotted.startswith(ov + "."):
                 return ov
         return None
 
