@@ -141,6 +141,10 @@ def test_reference_errors_and_duplicate_keys_are_located(tmp_path):
 def test_an_error_in_a_set_value_names_the_set(tmp_path):
     r = run_cli("validate", "--set", "parachutes.main.cdd=0.7")
     assert r.returncode == 2 and "--set parachutes.main.cdd: unknown key; did you mean 'cd'?" in r.stderr, r.stderr
+    p = write_yaml(tmp_path / "s.yaml", reference_drop())
+    line = p.read_text().splitlines().index("parachutes:") + 1
+    r = run_cli("validate", p, "--set", "parachutes.mian.cd=0.7")
+    assert r.returncode == 2 and f"did you mean 'main'? (items: main) [parachutes is at {p}:{line}:1]" in r.stderr, r.stderr
 
 
 def test_release_below_the_ground_is_a_validation_error(tmp_path):

@@ -155,8 +155,10 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] | None = 
         try:
             set_path(data, key, value)
         except InputError as exc:
-            at = src.locate(key)
-            raise InputError(f"{exc} [{key.split('.')[0]} is at {at}]" if at else str(exc)) from None
+            parts = split_dotted(key)
+            _, used = src.walk(parts)
+            at = src.locate(parts)
+            raise InputError(f"{exc} [{'.'.join(parts[:used])} is at {at}]" if at else str(exc)) from None
     src.overrides = [k for k, _ in items]
     scen = validate_data(data, str(path), src)
     return scen, path.resolve().parent, data
