@@ -98,6 +98,9 @@ def _message(err: dict) -> tuple[tuple, str]:
         msg = msg[len("Value error, "):]
     if err["type"] == "union_tag_invalid":
         return ("model",), msg
+    if err["type"] == "union_tag_not_found":
+        disc = (err.get("ctx") or {}).get("discriminator", "'model'")
+        return (), f"the {disc} key is missing: it says which kind this is (see `airdrop schema`)"
     if err["type"] not in ("missing",) and "input" in err and not isinstance(err["input"], (dict, list)):
         msg += f" (got {err['input']!r})"
     return (), msg
