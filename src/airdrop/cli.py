@@ -152,6 +152,11 @@ def montecarlo(
     overwrite: bool = OverwriteOpt,
     ejection_event: Optional[str] = typer.Option(None, "--ejection-event", help="Event whose angle of attack is summarised "
                                                  "(default: the one deploying parachute 'test', else the first pitot trigger)."),
+    sampler: str = typer.Option("random", "--sampler", help="random | sobol (scrambled Sobol', sample i fixed by "
+                                "(seed, i)) | lhs (Latin hypercube: its strata depend on -n)."),
+    until_cep_ci: Optional[float] = typer.Option(None, "--until-cep-ci", metavar="PCT", help="Fly rounds of samples "
+                                                 "until the CEP's bootstrap 95 % interval half-width is within PCT % of "
+                                                 "the CEP (at most -n samples)."),
 ) -> None:
     """Landing dispersion under the scenario's dispersions: (Cao & Wei 2020, section 3).
 
@@ -168,7 +173,7 @@ def montecarlo(
 
     try:
         s = run_montecarlo(scenario, out, n, seed, jobs, backend, scheduler, resume, plots, set_, quiet, chunk_size,
-                           overwrite, ejection_event)
+                           overwrite, ejection_event, sampler=sampler, until_cep_ci=until_cep_ci)
     except SimulationError as exc:
         typer.echo(f"error: {exc}", err=True)
         sys.exit(1)  # not typer.Exit: main() runs click with standalone_mode=False, which returns its code
@@ -251,6 +256,23 @@ def identify(
     rmse = ", ".join(f"{c} {v:.4g}" for c, v in res["rmse"].items() if v is not None)
     typer.echo(f"rmse: {rmse}; {res['evaluations']} flights in {res['elapsed_s']:.1f} s; results in {out}/ "
                f"(identified.json, fit.parquet{', *.png' if plots else ''})")
+
+
+@app.command()
+def export(
+    fmt: str = typer.Argument(..., metavar="FORMAT", help="geojson | kml | csv"),
+    results: Path = typer.Argument(..., help="The --out folder of `airdrop simulate` or `airdrop montecarlo`."),
+    out: Path = typer.Option(..., "--out", help="File to write."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace --out if it exists."),
+) -> None:
+    """Put results on a map: the trajectory line, release and landing points, the landing points of every
+    sample, the dispersion ellipses and the CEP circle (GeoJSON RFC 7946, KML 2.2 or CSV; needs
+    release.latitude_deg/longitude_deg in the scenario)."""
+    from .output.export import export as run
+
+    res = run(fmt, results, out, overwrite)
+    typer.echo(f"{res['kind']} results exported as {fmt} to {out} ("
+               + ", ".join(f"{v} {k}" for k, v in res["features"].items()) + ")")
 
 
 def main() -> None:

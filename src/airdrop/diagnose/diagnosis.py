@@ -486,16 +486,21 @@ def _absolute_files(node, base: Path):
 
 
 def run_diagnose(scenario_path, data_path, channels, overrides, seed, out, plots=False, overwrite=False,
-                 sigma_items=None, progress=None) -> dict:
-    """The ``diagnose`` job: read, diagnose, write diagnosis.json, scenario_extended.yaml, report.md."""
+                 sigma_items=None, progress=None, tables: dict | None = None) -> dict:
+    """The ``diagnose`` job: read, diagnose, write diagnosis.json, scenario_extended.yaml, report.md.
+
+    ``scenario_path`` is a path or anything :func:`airdrop.load` takes; with ``out=None`` nothing is
+    written, and ``tables`` (a dict), when given, receives ``frames`` (times, data, baseline and
+    extended simulations), ``channels``, ``extended_scenario`` (dict) and ``report`` (Markdown).
+    """
     import yaml
 
     from ..identify.data import data_channels, read_measured
     from ..identify.options import parse_sigma
     from ..output.io import atomic_write_text, prepare_out_dir, write_json
-    from ..scenario import load_scenario
+    from ..scenario.loaded import resolve
 
-    scen, base, _ = load_scenario(scenario_path, overrides)
+    scen, base, _ = resolve(scenario_path, overrides)
     data = read_measured(data_path)
     usable = [c for c in data_channels(data) if c not in ("mass_kg",)]
     chans = list(channels) if channels else usable
@@ -505,12 +510,16 @@ def run_diagnose(scenario_path, data_path, channels, overrides, seed, out, plots
     if not chans:
         raise InputError(f"{data_path}: no channel to compare (need e.g. altitude_m, v_up_mps, north_m, east_m)")
     sigma = parse_sigma(sigma_items) if sigma_items else None
-    out = prepare_out_dir(out, ["diagnosis.json", "scenario_extended.yaml", "report.md"], overwrite)
+    out = prepare_out_dir(out, ["diagnosis.json", "scenario_extended.yaml", "report.md"], overwrite) if out is not None else None
     raw = scenario_dict(scen)
     res = diagnose(raw, base, data, chans, sigma=sigma, seed=seed, progress=progress)
     ext = _absolute_files(res.pop("_extended_raw"), base)
     text = report_text(res, scen.name)
     frames = res.pop("_frames")
+    if tables is not None:
+        tables.update(frames=frames, channels=chans, extended_scenario=ext, report=text)
+    if out is None:
+        return res
     ext_yaml = "# scenario extended by `airdrop diagnose`: the accepted effects are written in\n" + yaml.safe_dump(ext, sort_keys=False)
     atomic_write_text(out / "scenario_extended.yaml", ext_yaml)
     if plots:

@@ -532,19 +532,22 @@ PRODUCTS = ["identified.json", "fit.parquet"]
 def run_identify(scenario_path, data_path, params: list[str] | None, channels: list[str] | None, window: str | None,
                  overrides: list[str] | None, seed: int, out, plots: bool = False, ga_options: dict | None = None,
                  sigma: list[str] | None = None, overwrite: bool = False, n_jobs: int | None = None,
-                 progress: Callable[[str], None] | None = None) -> dict:
+                 progress: Callable[[str], None] | None = None, tables: dict | None = None) -> dict:
     """The ``airdrop identify`` job: validate everything, identify, write identified.json and fit.parquet.
+
+    ``scenario_path`` is a path or anything :func:`airdrop.load` takes; with ``out=None`` nothing is
+    written, and ``tables`` (a dict), when given, receives the fit table as ``tables["fit"]``.
 
     With ``params`` one stage is built from ``params``/``channels``/``window``; without, the
     stages come from the scenario's ``identification:`` section (which may also name the data).
     """
     from ..output.io import prepare_out_dir, write_json, write_parquet
-    from ..scenario import load_scenario
     from ..scenario.compile import compile_scenario
+    from ..scenario.loaded import resolve
     from .data import read_measured
     from .options import parse_param, parse_sigma, parse_window, stages_from_section
 
-    scen, base, _ = load_scenario(scenario_path, overrides)
+    scen, base, _ = resolve(scenario_path, overrides)
     settings: dict = {}
     if params:
         if not channels:
@@ -567,7 +570,7 @@ def run_identify(scenario_path, data_path, params: list[str] | None, channels: l
     comp = compile_scenario(scen, base)
     data = read_measured(data_path)
     stage_problems(comp, data, stages, sig, n_jobs=1)  # validate everything before --out is touched
-    out = prepare_out_dir(out, PRODUCTS, overwrite)
+    out = prepare_out_dir(out, PRODUCTS, overwrite) if out is not None else None
     t0 = time.perf_counter()
     results, p = identify_stages(comp, data, stages, seed=seed, ga_options=ga, sigma=sig, n_jobs=n_jobs,
                                  progress=progress)
@@ -579,6 +582,10 @@ def run_identify(scenario_path, data_path, params: list[str] | None, channels: l
                           "uncertainty": results[0]["method"]["uncertainty"],
                           "staged": len(results) > 1},
                "stages": results, "elapsed_s": round(time.perf_counter() - t0, 3)}
+    if tables is not None:
+        tables["fit"] = fit
+    if out is None:
+        return summary
     write_parquet(out / "fit.parquet", fit)
     if plots:
         from ..output.plots import identification_plots

@@ -158,7 +158,7 @@ class DispersionPlan:
             z[row] = np.random.default_rng([seed, i]).standard_normal(k)
         return z @ self.cholesky.T
 
-    def sample(self, seed: int, start: int, stop: int) -> np.ndarray:
+    def sample(self, seed: int, start: int, stop: int, sampler=None) -> np.ndarray:
         """Factor values of samples ``start .. stop - 1``, shape (n, k), parameter units.
 
         Parameters
@@ -167,8 +167,13 @@ class DispersionPlan:
             Run seed (non-negative).
         start, stop : int
             Sample index range (sample ``i`` depends only on ``(seed, i)``).
+        sampler : airdrop.montecarlo.sampling.Sampler, optional
+            Where the independent normal scores come from (default: pseudo-random, as ``random``).
         """
-        y = self.normal_scores(seed, start, stop)
+        if sampler is None or sampler.kind == "random":
+            y = self.normal_scores(seed, start, stop)
+        else:
+            y = sampler.normal_scores(seed, start, stop, len(self.factors)) @ self.cholesky.T
         x = np.empty_like(y)
         for j, f in enumerate(self.factors):
             x[:, j] = f.dist.from_normal(y[:, j])

@@ -26,19 +26,23 @@ import numpy as np
 from .. import __version__
 from ..core import layout as L
 from ..errors import InputError, SimulationError
+from ..output.geo import GeoReference, reference_of
 from ..output.io import (
     atomic_write_bytes,
     atomic_write_text,
     prepare_out_dir,
     write_json,
 )
-from ..scenario import load_scenario, scenario_dict
+from ..scenario import scenario_dict
 from ..scenario.compile import Compiled, compile_scenario, run_batch, run_one
+from ..scenario.loaded import resolve
 from .dispersion import DispersionPlan, gust_seeds, parse_dispersions
+from .sampling import Sampler
+from .stopping import Rounds, check_target, landings
 
 PRODUCTS = ["samples.parquet", "summary.json", "report.md"]
 PLOT_FILES = ["landing_scatter.png", "probplot_north.png", "probplot_east.png", "miss_distance.png",
-              "probplot_miss_distance.png", "aoa_ejection.png"]
+              "probplot_miss_distance.png", "aoa_ejection.png", "landing_map.png"]
 MANIFEST, CHUNKS = "manifest.json", "chunks"
 FORMAT = "airdrop-montecarlo-1"
 EVENT_FIELDS = {"time_s": L.R_TIME, "altitude_m": L.R_ALT, "qbar_pa": L.R_QBAR, "pitot_qbar_pa": L.R_QBAR_PITOT,
@@ -76,6 +80,8 @@ class MonteCarloJob:
     nominal_north_m: float
     nominal_east_m: float
     gust_rows: int = 0
+    sampler: Sampler | None = None  # None: pseudo-random (sampling.Sampler("random"))
+    geo: GeoReference | None = None  # release position given: landing latitude/longitude columns
 
     @property
     def turbulence(self) -> bool:
@@ -87,6 +93,7 @@ class MonteCarloJob:
         if self.turbulence:
             cols.append("turbulence_seed")
         cols += ["landing_time_s", "landing_north_m", "landing_east_m", "landing_speed_mps", "miss_distance_m"]
+        cols += ["landing_latitude_deg", "landing_longitude_deg", "landing_height_ellipsoid_m"] if self.geo else []
         cols += [f"{e}_{f}" for e in self.comp.event_names for f in EVENT_FIELDS]
         return cols + ["max_qbar_pa", "peak_force_n"]
 
@@ -130,7 +137,7 @@ def run_chunk(job: MonteCarloJob, start: int, stop: int):
         :meth:`MonteCarloJob.columns`; plain arrays keep the workers free of pandas).
     """
     comp, plan = job.comp, job.plan
-    x = plan.sample(job.seed, start, stop)
+    x = plan.sample(job.seed, start, stop, job.sampler)
     P = plan.apply(comp.p, x)
     seeds = gust_seeds(job.seed, start, stop) if job.turbulence else None
     summ, ev, errors = _fly(job, P, seeds)
@@ -147,6 +154,10 @@ def run_chunk(job: MonteCarloJob, start: int, stop: int):
         cols[name] = np.where(ok, summ[:, k], np.nan)
     cols["miss_distance_m"] = np.hypot(cols["landing_north_m"] - job.nominal_north_m,
                                        cols["landing_east_m"] - job.nominal_east_m)
+    if job.geo is not None:
+        ground = P[:, comp.index["environment.ground_altitude_m"]] if "environment.ground_altitude_m" in comp.index else None
+        lat, lon, h = job.geo.to_geodetic(cols["landing_north_m"], cols["landing_east_m"], ground)
+        cols["landing_latitude_deg"], cols["landing_longitude_deg"], cols["landing_height_ellipsoid_m"] = lat, lon, h
     for j, ename in enumerate(comp.event_names):
         fired = ev[:, j, L.R_FIRED] == 1.0
         for fname, k in EVENT_FIELDS.items():
@@ -219,7 +230,8 @@ def code_hash() -> str:
     run must fly its remaining chunks with the code that flew the finished ones."""
     root = Path(__file__).parent
     h = hashlib.sha256()
-    for f in [*sorted((root.parent / "core").glob("*.py")), root.parent / "scenario" / "compile.py", root / "dispersion.py"]:
+    for f in [*sorted((root.parent / "core").glob("*.py")), root.parent / "scenario" / "compile.py", root / "dispersion.py",
+              root / "sampling.py"]:
         h.update(f.name.encode() + f.read_bytes())
     return h.hexdigest()
 
@@ -285,7 +297,8 @@ def _prepare(out: Path, manifest: dict, resume: bool, overwrite: bool, chunk_siz
             raise InputError(f"--resume: cannot read {mpath} ({exc})") from None
         if chunk_size is None:
             manifest["chunk_size"] = old.get("chunk_size")
-        keys = ("format", "seed", "n", "chunk_size", "scenario_hash", "dispersions_hash", "code_hash")
+        keys = ("format", "seed", "n", "chunk_size", "scenario_hash", "dispersions_hash", "code_hash", "sampler",
+                "until_cep_ci")
         diff = [f"{k} (run: {old.get(k)!r}, now: {manifest[k]!r})" for k in keys if old.get(k) != manifest[k]]
         if diff:
             raise InputError(f"--resume: {out} holds a different run; mismatch in " + "; ".join(diff)
@@ -381,7 +394,8 @@ def execute(job: MonteCarloJob, tasks: list[tuple[int, int]], jobs: int, backend
 def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: int = 0, jobs: int = 1,
                    backend: str = "loky", scheduler: str | None = None, resume: bool = False, plots: bool = False,
                    overrides: list[str] | None = None, quiet: bool = False, chunk_size: int | None = None,
-                   overwrite: bool = False, ejection: str | None = None) -> dict:
+                   overwrite: bool = False, ejection: str | None = None, sampler: str = "random",
+                   until_cep_ci: float | None = None) -> dict:
     """Run (or resume) a Monte Carlo landing-dispersion study and write its results into ``out``.
 
     Parameters
@@ -406,6 +420,11 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
         Samples per chunk (per compiled call and per chunk file); default :func:`default_chunk_size`.
     ejection : str or None
         Event whose angle of attack is summarised (default :func:`ejection_event`).
+    sampler : {"random", "sobol", "lhs"}
+        How the dispersions are sampled (:mod:`airdrop.montecarlo.sampling`).
+    until_cep_ci : float or None
+        Stop once the CEP's bootstrap 95 % interval half-width is within this % of the CEP
+        (:mod:`airdrop.montecarlo.stopping`); ``n`` is then the most samples flown.
 
     Returns
     -------
@@ -421,7 +440,9 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
     """
     t0 = time.perf_counter()
     _check_options(n, seed, jobs, backend, scheduler, chunk_size)
-    scen, base, _ = load_scenario(scenario_path, overrides)
+    check_target(until_cep_ci, sampler)
+    sampling = Sampler(sampler, int(n))
+    scen, base, _ = resolve(scenario_path, overrides)
     comp = compile_scenario(scen, base)
     plan = parse_dispersions(scen, comp)
     if not plan.factors and scen.environment.turbulence is None:
@@ -434,23 +455,33 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
     manifest = {"format": FORMAT, "airdrop_version": __version__, "scenario": scen.name, "seed": int(seed), "n": int(n),
                 "chunk_size": chunk_size or default_chunk_size(n, jobs if jobs > 0 else (os.cpu_count() or 1)),
                 "scenario_hash": scenario_hash(comp), "dispersions_hash": plan.fingerprint(), "code_hash": code_hash(),
-                "status": "running"}
+                "sampler": sampler, "until_cep_ci": until_cep_ci, "status": "running"}
     nominal = nominal_landing(comp)
     manifest = _prepare(out, manifest, resume, overwrite, chunk_size)
     job = MonteCarloJob(comp, plan, int(seed), nominal["north_m"], nominal["east_m"],
-                        comp.gust_table(0).shape[0] if scen.environment.turbulence is not None else 0)
+                        comp.gust_table(0).shape[0] if scen.environment.turbulence is not None else 0,
+                        sampling, reference_of(scen))
     schema = _schema(job.columns())
-    ranges = chunk_ranges(n, int(manifest["chunk_size"]))
-    todo = [(a, b) for a, b in ranges if not (resume and _chunk_ok(chunk_path(out, a, b), a, b, schema))]
-    reused = len(ranges) - len(todo)
+    rounds = Rounds(n, until_cep_ci, nominal, int(seed))
+    ranges: list[tuple[int, int]] = []
+    reused = 0
     show = not quiet and sys.stderr.isatty()
-    with _Progress(n, sum(b - a for a, b in ranges) - sum(b - a for a, b in todo), show) as bar:
-        for a, b, cols in execute(job, todo, jobs, backend, scheduler) if todo else ():
-            _write_table(chunk_path(out, a, b), cols, schema)
-            bar.advance(b - a)
+    with _Progress(n, 0, show) as bar:
+        for lo, hi in rounds:  # one round of all n samples, unless --until-cep-ci
+            part = [(lo + a, lo + b) for a, b in chunk_ranges(hi - lo, int(manifest["chunk_size"]))]
+            todo = [(a, b) for a, b in part if not (resume and _chunk_ok(chunk_path(out, a, b), a, b, schema))]
+            bar.advance(sum(b - a for a, b in part) - sum(b - a for a, b in todo))
+            for a, b, cols in execute(job, todo, jobs, backend, scheduler) if todo else ():
+                _write_table(chunk_path(out, a, b), cols, schema)
+                bar.advance(b - a)
+            ranges, reused = ranges + part, reused + len(part) - len(todo)
+            if until_cep_ci is not None:
+                rounds.observe(*landings([chunk_path(out, a, b) for a, b in part]))
     assemble(out, ranges, schema)
     df = read_samples(out, job, eject)
     summary = summarize(df, job, nominal, eject, manifest)
+    summary.update(sampler=sampling.describe(), stopping=rounds.describe(),
+                   geodesy=job.geo.describe() if job.geo else None)
     write_json(out / "summary.json", summary)
     atomic_write_text(out / "report.md", report(summary))
     if plots:

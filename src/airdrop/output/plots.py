@@ -1,4 +1,4 @@
-"""Plots (matplotlib, Agg): trajectory figures like Cao & Wei's Figures 3-8, dispersion figures 9-14,
+"""Plots (matplotlib object API, rendered by Agg; no pyplot): trajectory figures like Cao & Wei's Figures 3-8, dispersion figures 9-14,
 identification fits 15-19 and diagnosis residuals. Every figure is written atomically as PNG."""
 
 from __future__ import annotations
@@ -11,17 +11,34 @@ import numpy as np
 from .io import atomic_write_bytes
 
 
+class _Figures:
+    """``figure`` and ``subplots`` through matplotlib's object API: no pyplot, no global backend
+    (``matplotlib.use``) and no figure manager, so a notebook's own backend and figures are untouched."""
+
+    @staticmethod
+    def figure(**kw):
+        from matplotlib.figure import Figure
+
+        return Figure(**kw)
+
+    @staticmethod
+    def subplots(nrows: int = 1, ncols: int = 1, *, figsize=None, sharex=False, sharey=False, squeeze=True,
+                 gridspec_kw=None):
+        fig = _Figures.figure(figsize=figsize)
+        axes = fig.subplots(nrows, ncols, sharex=sharex, sharey=sharey, squeeze=squeeze, gridspec_kw=gridspec_kw)
+        return fig, axes
+
+    @staticmethod
+    def close(fig) -> None:
+        fig.clear()
+
+
 def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return _Figures
 
 
 def save(fig, path: Path) -> Path:
-    """Save a figure as PNG atomically and close it."""
+    """Save a figure as PNG atomically (Figure.savefig renders with the Agg canvas) and release it."""
     buf = _io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
     _plt().close(fig)
@@ -152,6 +169,9 @@ def montecarlo_plots(df, summary: dict, out: Path) -> list[Path]:
     ax.set_ylabel("samples")
     ax.grid(alpha=0.3)
     paths.append(save(fig, out / "aoa_ejection.png"))
+    from .mapplot import landing_map
+
+    paths.append(landing_map(df, summary, out / "landing_map.png"))
     return paths
 
 

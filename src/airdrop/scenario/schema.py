@@ -174,6 +174,9 @@ class Release(Strict):
     heading_deg: float = 0.0
     latitude_deg: Annotated[float, Field(ge=-90, le=90)] | None = None
     longitude_deg: Annotated[float, Field(ge=-180, le=360)] | None = None
+    # geoid height N above the WGS-84 ellipsoid at the release point (e.g. EGM2008), m: outputs give
+    # height_ellipsoid_m = altitude_m + N; without it N = 0 is taken and the summaries say so
+    geoid_height_m: Annotated[float, Field(ge=-120, le=100)] | None = None
     attitude: Attitude | None = None
     rates_dps: Annotated[list[float], Field(min_length=3, max_length=3)] = Field(default_factory=lambda: [0.0, 0.0, 0.0])
 
