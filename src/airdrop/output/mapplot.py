@@ -20,9 +20,9 @@ def nice_length(span_m: float) -> float:
 
 
 def _north_arrow(ax) -> None:
-    ax.annotate("N", xy=(0.06, 0.96), xytext=(0.06, 0.83), xycoords="axes fraction", textcoords="axes fraction",
-                ha="center", va="center", fontsize=11, fontweight="bold",
+    ax.annotate("", xy=(0.06, 0.92), xytext=(0.06, 0.80), xycoords="axes fraction", textcoords="axes fraction",
                 arrowprops={"arrowstyle": "-|>", "color": "k", "lw": 1.5})
+    ax.text(0.06, 0.94, "N", transform=ax.transAxes, ha="center", va="bottom", fontsize=11, fontweight="bold")
 
 
 def _scale_bar(ax, span_m: float) -> None:
