@@ -157,6 +157,9 @@ def montecarlo(
     until_cep_ci: Optional[float] = typer.Option(None, "--until-cep-ci", metavar="PCT", help="Fly rounds of samples "
                                                  "until the CEP's bootstrap 95 % interval half-width is within PCT % of "
                                                  "the CEP (at most -n samples)."),
+    total_effects: Optional[int] = typer.Option(None, "--total-effects", metavar="N", help="Also fly a Saltelli design "
+                                                "of N (k + 2) flights (N a power of two) for total-effect Sobol' indices "
+                                                "in summary.json (needs airdrop[sensitivity])."),
 ) -> None:
     """Landing dispersion under the scenario's dispersions: (Cao & Wei 2020, section 3).
 
@@ -173,7 +176,8 @@ def montecarlo(
 
     try:
         s = run_montecarlo(scenario, out, n, seed, jobs, backend, scheduler, resume, plots, set_, quiet, chunk_size,
-                           overwrite, ejection_event, sampler=sampler, until_cep_ci=until_cep_ci)
+                           overwrite, ejection_event, sampler=sampler, until_cep_ci=until_cep_ci,
+                           total_effects=total_effects)
     except SimulationError as exc:
         typer.echo(f"error: {exc}", err=True)
         sys.exit(1)  # not typer.Exit: main() runs click with standalone_mode=False, which returns its code

@@ -7,7 +7,8 @@ from pathlib import Path
 
 
 def run(scenario=None, *, n: int = 1000, seed: int = 0, set: dict | None = None, out: str | Path | None = None,
-        sampler: str = "random", until_cep_ci: float | None = None, jobs: int = 1, plots: bool = False,
+        sampler: str = "random", until_cep_ci: float | None = None, total_effects: int | None = None, jobs: int = 1,
+        plots: bool = False,
         overwrite: bool = False, resume: bool = False, chunk_size: int | None = None, ejection_event: str | None = None,
         **options):
     """Landing dispersion of a scenario under its ``dispersions:`` (as ``airdrop montecarlo``).
@@ -24,8 +25,8 @@ def run(scenario=None, *, n: int = 1000, seed: int = 0, set: dict | None = None,
         Keep the results there (samples.parquet, summary.json, report.md, chunks/; PNGs with
         ``plots``). Without it the chunks are staged in a temporary folder that is deleted before
         returning, so nothing is left on disk.
-    sampler, until_cep_ci, jobs, plots, overwrite, resume, chunk_size, ejection_event
-        As the command's ``--sampler``, ``--until-cep-ci``, ``--jobs``, ``--plots``, ...
+    sampler, until_cep_ci, total_effects, jobs, plots, overwrite, resume, chunk_size, ejection_event
+        As the command's ``--sampler``, ``--until-cep-ci``, ``--total-effects``, ``--jobs``, ``--plots``, ...
     **options
         Passed on to :func:`airdrop.montecarlo.runner.run_montecarlo` (``backend``, ``scheduler``).
 
@@ -45,7 +46,8 @@ def run(scenario=None, *, n: int = 1000, seed: int = 0, set: dict | None = None,
         raise InputError("montecarlo: plots=True needs out= (a folder for the PNG files)")
     s = load(scenario, set=set)
     kw = dict(n=int(n), seed=int(seed), jobs=jobs, resume=resume, plots=plots, quiet=True, chunk_size=chunk_size,
-              overwrite=overwrite, ejection=ejection_event, sampler=sampler, until_cep_ci=until_cep_ci, **options)
+              overwrite=overwrite, ejection=ejection_event, sampler=sampler, until_cep_ci=until_cep_ci,
+              total_effects=total_effects, **options)
     if out is not None:
         summary = run_montecarlo(s, out, **kw)
         return Result("montecarlo", summary, {"samples": pd.read_parquet(Path(out) / "samples.parquet")}, Path(out))

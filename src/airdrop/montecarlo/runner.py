@@ -395,7 +395,7 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
                    backend: str = "loky", scheduler: str | None = None, resume: bool = False, plots: bool = False,
                    overrides: list[str] | None = None, quiet: bool = False, chunk_size: int | None = None,
                    overwrite: bool = False, ejection: str | None = None, sampler: str = "random",
-                   until_cep_ci: float | None = None) -> dict:
+                   until_cep_ci: float | None = None, total_effects: int | None = None) -> dict:
     """Run (or resume) a Monte Carlo landing-dispersion study and write its results into ``out``.
 
     Parameters
@@ -425,6 +425,9 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
     until_cep_ci : float or None
         Stop once the CEP's bootstrap 95 % interval half-width is within this % of the CEP
         (:mod:`airdrop.montecarlo.stopping`); ``n`` is then the most samples flown.
+    total_effects : int or None
+        Base samples N of a Saltelli design (``N (k + 2)`` more flights) for total-effect indices
+        (:mod:`airdrop.montecarlo.sensitivity`, needs SALib).
 
     Returns
     -------
@@ -449,6 +452,10 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
         raise InputError(f"{scenario_path or 'default scenario'}: no dispersions: section and no turbulence; "
                          "nothing varies between samples (see scenarios/paper_airdrop.yaml for an example)")
     eject = ejection_event(comp, ejection)
+    if total_effects is not None:
+        from .sensitivity import check_total_effects
+
+        check_total_effects(total_effects, len(plan.factors))
     if backend == "dask":
         _require_dask()
     out = Path(out)
@@ -482,6 +489,11 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
     summary = summarize(df, job, nominal, eject, manifest)
     summary.update(sampler=sampling.describe(), stopping=rounds.describe(),
                    geodesy=job.geo.describe() if job.geo else None)
+    if total_effects is not None:
+        from . import sensitivity as se
+
+        fly = lambda dj, m: _in_memory(dj, m, int(manifest["chunk_size"]), jobs, backend, scheduler)  # noqa: E731
+        summary["sensitivity"] = se.merge(summary["sensitivity"], se.total_effects(job, total_effects, fly))
     write_json(out / "summary.json", summary)
     atomic_write_text(out / "report.md", report(summary))
     if plots:
@@ -492,6 +504,12 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
     write_json(out / MANIFEST, {**manifest, "status": "complete"})
     summary["_run"] = {"wall_s": time.perf_counter() - t0, "chunks": len(ranges), "chunks_reused": reused}
     return summary
+
+
+def _in_memory(job: MonteCarloJob, n: int, size: int, jobs: int, backend: str, scheduler) -> dict:
+    """Fly samples 0 .. n - 1 of ``job`` and return their columns in sample order (nothing written)."""
+    parts = sorted(execute(job, chunk_ranges(n, size), jobs, backend, scheduler), key=lambda t: t[0])
+    return {c: np.concatenate([p[2][c] for p in parts]) for c in parts[0][2]}
 
 
 def assemble(out: Path, ranges: list[tuple[int, int]], schema) -> Path:
