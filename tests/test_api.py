@@ -124,3 +124,23 @@ def test_identify_api_equals_cli(tmp_path):
     assert res.summary["parameters"]["parachutes.main.cd"]["value"] == pytest.approx(0.72, rel=1e-3)
     fit = pd.read_parquet(tmp_path / "cli" / "fit.parquet")
     assert np.array_equal(res.fit["v_up_mps_simulated"].to_numpy(), fit["v_up_mps_simulated"].to_numpy(), equal_nan=True)
+
+
+def test_diagnose_api_writes_what_it_returns(tmp_path):
+    # one diagnosis (they are slow): the API with out= runs the CLI's job function, which writes the files
+    import yaml
+    from truth import scenario, truth_flight
+
+    d = truth_flight(noise={"altitude_m": 2.0, "v_up_mps": 0.3}, seed=3, bias={"altitude_m": 40.0})
+    pd.DataFrame(d)[["time_s", "altitude_m", "v_up_mps"]].to_csv(tmp_path / "drop.csv", index=False)
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(scenario()))
+    res = airdrop.diagnose(tmp_path / "s.yaml", data=tmp_path / "drop.csv", out=tmp_path / "api")
+    written = json.loads((tmp_path / "api" / "diagnosis.json").read_text())
+    assert res.summary["cause"] == written["cause"] == "sensor_bias"
+    assert res.summary["effects"][0]["parameters"] == written["effects"][0]["parameters"]
+    assert res.summary["gain"] == written["gain"]
+    assert res.report == (tmp_path / "api" / "report.md").read_text()
+    # the residual table: measured minus extended model is what the accepted bias leaves, about the noise
+    resid = res.residuals["altitude_m_measured"] - res.residuals["altitude_m_extended"]
+    assert abs(resid.mean()) < 1.0 and resid.std() == pytest.approx(2.0, rel=0.25)
+    assert isinstance(res.extended_scenario, dict)
