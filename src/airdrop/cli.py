@@ -189,6 +189,11 @@ def montecarlo(
     mean = f"{md['mean_m']:.1f} m" if md["mean_m"] is not None else "n/a"
     typer.echo(f"{s['n']} samples ({s['n_failed']} failed) in {s['_run']['wall_s']:.1f} s: CEP {cep}, mean miss distance "
                f"{mean}; results in {out}/ (samples.parquet, summary.json, report.md{', *.png' if plots else ''})")
+    st = s.get("stopping")
+    if st:
+        hw = "n/a" if st["half_width_pct"] is None else f"{st['half_width_pct']:.2f} %"
+        typer.echo(f"--until-cep-ci: {st['reason']} after {st['n_flown']} samples (CEP 95 % interval half-width {hw}, "
+                   f"target {st['target_half_width_pct']:g} %)")
 
 
 @app.command()

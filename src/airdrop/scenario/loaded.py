@@ -109,7 +109,7 @@ def load(source: str | Path | dict | None = None, set: dict[str, Any] | None = N
         The file, a key or a value is invalid (the message names it).
     """
     if isinstance(source, LoadedScenario):
-        return source.with_set(set)
+        return source.with_set(set) if set else source
     if isinstance(source, Scenario):
         source = scenario_dict(source)
     if isinstance(source, dict):
