@@ -270,7 +270,7 @@ def identify(
 @app.command()
 def export(
     fmt: str = typer.Argument(..., metavar="FORMAT", help="geojson | kml | csv"),
-    results: Path = typer.Argument(..., help="The --out folder of `airdrop simulate` or `airdrop montecarlo`."),
+    results: Path = typer.Argument(..., metavar="RESULTS_DIR", help="The --out folder of `airdrop simulate` or `airdrop montecarlo`."),
     out: Path = typer.Option(..., "--out", help="File to write."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace --out if it exists."),
 ) -> None:
