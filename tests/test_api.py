@@ -144,3 +144,20 @@ def test_diagnose_api_writes_what_it_returns(tmp_path):
     resid = res.residuals["altitude_m_measured"] - res.residuals["altitude_m_extended"]
     assert abs(resid.mean()) < 1.0 and resid.std() == pytest.approx(2.0, rel=0.25)
     assert isinstance(res.extended_scenario, dict)
+
+
+def test_plots_leave_the_notebook_backend_alone(tmp_path):
+    # a notebook's backend (here pdf) must survive airdrop's figures: no matplotlib.use, no pyplot
+    code = f"""
+import sys, numpy as np, pandas as pd, matplotlib
+matplotlib.use("pdf")
+from airdrop.output.plots import diagnosis_plots
+t = np.linspace(0, 10, 20)
+out = diagnosis_plots({{"times": t, "data": np.c_[t], "baseline": np.c_[t + 1], "extended": np.c_[t]}}, ["altitude_m"],
+                      {str(tmp_path)!r})
+assert out[0].stat().st_size > 1000
+print(matplotlib.get_backend().lower(), "matplotlib.pyplot" in sys.modules)
+"""
+    r = _py(code)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["pdf", "False"]
