@@ -161,3 +161,11 @@ print(matplotlib.get_backend().lower(), "matplotlib.pyplot" in sys.modules)
     r = _py(code)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["pdf", "False"]
+
+
+def test_load_set_takes_python_and_numpy_values():
+    s = airdrop.load(reference_drop(), set={"environment.wind": {"model": "constant", "speed_mps": 4, "from_deg": 90},
+                                            "parachutes.main.cd": np.float32(0.625), "name": "yes",
+                                            "vehicle.inertia_kgm2": np.array([11.0, 21.0, 21.0])})
+    assert s.scenario.environment.wind.speed_mps == 4.0 and s.scenario.parachutes[0].cd == 0.625
+    assert s.name == "yes" and s.scenario.vehicle.inertia_kgm2 == [11.0, 21.0, 21.0]  # a string stays a string

@@ -22,14 +22,24 @@ from .overrides import parse_overrides, set_path
 from .schema import Scenario
 
 
+def _plain(obj):
+    """numpy scalars and arrays as Python numbers and lists (for json.dumps)."""
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    raise TypeError(type(obj).__name__)
+
+
 def _override_items(values: dict | None) -> list[str]:
-    """``{path: value}`` as ``PATH=VALUE`` items, the value written as YAML flow (JSON is YAML)."""
+    """``{path: value}`` as ``PATH=VALUE`` items, the value written as JSON (which YAML reads back as the
+    same Python value: a string stays a string, a dict a mapping)."""
     items = []
     for key, value in (values or {}).items():
         if isinstance(value, float) and not math.isfinite(value):
             raise InputError(f"set: {key}: {value} is not a finite number")
-        text = value if isinstance(value, str) else json.dumps(value)
-        items.append(f"{key}={text}")
+        try:
+            items.append(f"{key}={json.dumps(value, default=_plain)}")
+        except TypeError:
+            raise InputError(f"set: {key}: {value!r} is not a number, string, list or mapping") from None
     return items
 
 
