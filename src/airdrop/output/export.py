@@ -45,8 +45,10 @@ DIGITS_DEG, DIGITS_M = 9, 3  # 1e-9 deg is 0.1 mm
 
 @dataclass
 class Feature:
-    """A named geometry: ``kind`` Point, LineString or Polygon; ``lat``/``lon`` (deg), ``h`` (m, ellipsoidal)
-    and ``msl`` (m above sea level) per vertex; ``props`` (JSON-able); ``per_vertex`` extra columns."""
+    """A named geometry: ``kind`` Point, LineString, Polygon or Points (a set of points, each written as its
+    own Point feature with its ``per_vertex`` values as properties); ``lat``/``lon`` (deg), ``h`` (m,
+    ellipsoidal) and ``msl`` (m above sea level) per vertex; ``props`` (JSON-able); ``per_vertex``
+    extra columns (arrays)."""
 
     name: str
     kind: str
@@ -122,13 +124,11 @@ def montecarlo_features(folder: Path, summary: dict) -> list[Feature]:
                          "again with release.latitude_deg/longitude_deg given") from None
     nom = summary["nominal_landing"]
     feats = [_feature("nominal_landing", "Point", ref, nom["north_m"], nom["east_m"], props=dict(nom))]
-    ok = (df["status"] == "ok").to_numpy()
-    for row in df[ok].itertuples(index=False):
-        h = row.landing_height_ellipsoid_m
-        feats.append(Feature("landing", "Point", np.array([row.landing_latitude_deg]), np.array([row.landing_longitude_deg]),
-                             np.array([h]), np.array([h - ref.n_m]),
-                             {"sample": int(row.sample), "miss_distance_m": float(row.miss_distance_m)},
-                             {"sample": np.array([row.sample])}))
+    ok = df[(df["status"] == "ok").to_numpy()]
+    h = ok["landing_height_ellipsoid_m"].to_numpy(float)
+    feats.append(Feature("landing", "Points", ok["landing_latitude_deg"].to_numpy(float),
+                         ok["landing_longitude_deg"].to_numpy(float), h, h - ref.n_m, {},
+                         {"sample": ok["sample"].to_numpy(np.int64), "miss_distance_m": ok["miss_distance_m"].to_numpy(float)}))
     for el in summary.get("ellipses", []):
         if el.get("semi_major_m") is None:
             continue
@@ -170,6 +170,11 @@ def to_geojson(feats: list[Feature], summary: dict) -> str:
     out = []
     for f in feats:
         pos = [[_r(lo, DIGITS_DEG), _r(la, DIGITS_DEG), _r(h, DIGITS_M)] for la, lo, h in zip(f.lat, f.lon, f.h)]
+        if f.kind == "Points":
+            cols = {k: v.tolist() for k, v in f.per_vertex.items()}
+            out += [{"type": "Feature", "geometry": {"type": "Point", "coordinates": p},
+                     "properties": {"name": f.name, **{k: v[i] for k, v in cols.items()}}} for i, p in enumerate(pos)]
+            continue
         geom = {"Point": lambda: pos[0], "LineString": lambda: pos, "Polygon": lambda: [pos]}[f.kind]()
         out.append({"type": "Feature", "geometry": {"type": f.kind, "coordinates": geom},
                     "properties": {"name": f.name, **_jsonable(f.props)}})
@@ -200,16 +205,20 @@ def to_kml(feats: list[Feature], summary: dict) -> str:
         ET.SubElement(ls, q("color")).text = color
         ET.SubElement(ls, q("width")).text = width
         ET.SubElement(ET.SubElement(st, q("PolyStyle")), q("fill")).text = "0"
-    folder = None
     for f in feats:
-        parent = doc
-        if f.name == "landing" and "sample" in f.props:
-            if folder is None:
-                folder = ET.SubElement(doc, q("Folder"))
-                ET.SubElement(folder, q("name")).text = "landing points"
-            parent = folder
-        pm = ET.SubElement(parent, q("Placemark"))
-        ET.SubElement(pm, q("name")).text = f.name if "sample" not in f.props else f"sample {f.props['sample']}"
+        if f.kind == "Points":  # a folder of placemarks named by sample, the miss distance as description
+            folder = ET.SubElement(doc, q("Folder"))
+            ET.SubElement(folder, q("name")).text = f"{f.name} points"
+            miss = f.per_vertex.get("miss_distance_m", np.full(f.lat.size, np.nan))
+            for s, la, lo, m in zip(f.per_vertex["sample"].tolist(), f.lat.tolist(), f.lon.tolist(), miss.tolist()):
+                pm = ET.SubElement(folder, q("Placemark"))
+                ET.SubElement(pm, q("name")).text = f"sample {s}"
+                ET.SubElement(pm, q("description")).text = f"miss distance {m:.1f} m"
+                pt = ET.SubElement(pm, q("Point"))
+                ET.SubElement(pt, q("coordinates")).text = f"{_r(lo, DIGITS_DEG)},{_r(la, DIGITS_DEG)},0.0"
+            continue
+        pm = ET.SubElement(doc, q("Placemark"))
+        ET.SubElement(pm, q("name")).text = f.name
         ext = ET.SubElement(pm, q("ExtendedData"))
         for k, v in _jsonable(f.props).items():
             d = ET.SubElement(ext, q("Data"), name=str(k))
@@ -279,6 +288,6 @@ def export(fmt: str, folder: str | Path, out: str | Path, overwrite: bool = Fals
     atomic_write_text(out, WRITERS[fmt](feats, summary))
     counts: dict[str, int] = {}
     for f in feats:
-        counts[f.name] = counts.get(f.name, 0) + 1
+        counts[f.name] = counts.get(f.name, 0) + (f.lat.size if f.kind == "Points" else 1)
     kind = "simulate" if (Path(folder) / "trajectory.parquet").is_file() else "montecarlo"
     return {"format": fmt, "file": str(out), "kind": kind, "features": counts}
