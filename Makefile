@@ -34,6 +34,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_montecarlo.py
 	$(BIN)/python benchmarks/bench_identify.py
 	$(BIN)/python benchmarks/bench_diagnose.py
+	$(BIN)/python benchmarks/bench_export.py
 	$(BIN)/python benchmarks/validation_table.py
 
 # numba caches are keyed per source file; airdrop.core drops them when any core source changes
