@@ -16,12 +16,16 @@ import typer
 
 from .cli_common import (
     Backend,
+    Centre,
+    ExportFormat,
     ImportKind,
     JsonOpt,
     OutOpt,
     OverwriteOpt,
     PlotsOpt,
+    ProfileAt,
     QuietOpt,
+    Sampler,
     ScenarioArg,
     SetOpt,
     SolverMethod,
@@ -217,6 +221,14 @@ def montecarlo(
     ejection_event: Optional[str] = typer.Option(None, "--ejection-event", help="Event whose angle of attack is summarised "
                                                  "(default: the one deploying parachute 'test', else the first pitot trigger)."),
     solver: Optional[SolverMethod] = SolverOpt,
+    sampler: Sampler = typer.Option("random", "--sampler", help="random | sobol (scrambled Sobol', sample i fixed by "
+                                    "(seed, i)) | lhs (Latin hypercube: its strata depend on -n)."),
+    until_cep_ci: Optional[float] = typer.Option(None, "--until-cep-ci", metavar="PCT", help="Fly rounds of samples "
+                                                 "until the CEP's bootstrap 95 % interval half-width is within PCT % of "
+                                                 "the CEP (at most -n samples)."),
+    total_effects: Optional[int] = typer.Option(None, "--total-effects", metavar="N", help="Also fly a Saltelli design "
+                                                "of N (k + 2) flights (N a power of two) for total-effect Sobol' indices "
+                                                "in summary.json (needs airdrop[sensitivity])."),
     verbose: bool = VerboseOpt,
     json_: bool = JsonOpt,
 ) -> None:
@@ -236,7 +248,8 @@ def montecarlo(
     ui = Ui(quiet, verbose, json_)
     try:
         s = run_montecarlo(scenario, out, n, seed, jobs, backend.value, scheduler, resume, plots, with_solver(set_, solver),
-                           quiet or json_, chunk_size, overwrite, ejection_event)
+                           quiet or json_, chunk_size, overwrite, ejection_event, sampler=sampler.value,
+                           until_cep_ci=until_cep_ci, total_effects=total_effects)
     except SimulationError as exc:
         ui.fail(str(exc))
     if s["n_failed"] == s["n"]:
@@ -248,6 +261,11 @@ def montecarlo(
     ui.result(s, f"{s['n']} samples ({s['n_failed']} failed) in {s['_run']['wall_s']:.1f} s: CEP {cep}, mean miss distance "
               f"{mean}; results in {out}/ (samples.parquet, summary.json, report.md{', *.png' if plots else ''})")
     ui.detail(f"  chunks: {s['_run']['chunks']} ({s['_run']['chunks_reused']} reused)")
+    st = s.get("stopping")
+    if st:
+        hw = "n/a" if st["half_width_pct"] is None else f"{st['half_width_pct']:.2f} %"
+        ui.info(f"--until-cep-ci: {st['reason']} after {st['n_flown']} samples (CEP 95 % interval half-width {hw}, "
+                f"target {st['target_half_width_pct']:g} %)")
 
 
 @app.command()
@@ -360,17 +378,20 @@ def plan(
     wind_error: float = typer.Option(0.0, "--wind-error-mps", help="Forecast wind error: sigma of each horizontal "
                                      "component of a wind vector constant over the descent, m/s."),
     jobs: int = typer.Option(1, "--jobs", "-j", help="Local workers (-1: all cores)."),
-    centre: str = typer.Option("mean", "--centre", help="Landing centre put on the target: mean or median."),
+    centre: Centre = typer.Option("mean", "--centre", help="Landing centre put on the target: mean or median."),
     grid: int = typer.Option(100, "--grid", help="Points per side of the probability grid of the window."),
     tol_m: float = typer.Option(10.0, "--tol-m", help="Iterative route: stop when the centre lands this close to the target, m."),
     max_iter: int = typer.Option(10, "--max-iter", help="Iterative route: most re-flights."),
     weather_grid: Optional[Path] = typer.Option(None, "--weather-grid", help="Gridded weather (ERA5 pressure levels) "
                                                 "that varies in space: takes the iterative route."),
     weather_time: Optional[str] = typer.Option(None, "--weather-time", help="UTC time of the drop in --weather-grid (ISO 8601)."),
-    profile_at: str = typer.Option("release", "--profile-at", help="Iterative route: take the profile at the 'release' "
+    profile_at: ProfileAt = typer.Option("release", "--profile-at", help="Iterative route: take the profile at the 'release' "
                                    "point, or each level where the nominal 'descent' crosses it."),
     set_: Optional[List[str]] = SetOpt,
     overwrite: bool = OverwriteOpt,
+    quiet: bool = QuietOpt,
+    verbose: bool = VerboseOpt,
+    json_: bool = JsonOpt,
 ) -> None:
     """Plan a drop: the release point that puts the landing centre on the target, the probability of
     landing in the zone (Wilson 95 % interval, with and without the wind error) and the release window.
@@ -383,27 +404,48 @@ def plan(
     from .errors import SimulationError
     from .plan.job import PlanOptions, run_plan
 
+    ui = Ui(quiet, verbose, json_)
     opts = PlanOptions(out=out, scenario=scenario, overrides=set_, target_latlon=_pair(target, "--target", "LAT,LON in degrees"),
                        target_ne=_pair(target_ne, "--target-ne", "NORTH,EAST in metres"), zone_path=zone, radius_m=radius,
-                       n=n, seed=seed, p_min=p_min, wind_error_mps=wind_error, jobs=jobs, centre=centre, cells=grid,
+                       n=n, seed=seed, p_min=p_min, wind_error_mps=wind_error, jobs=jobs, centre=centre.value, cells=grid,
                        tol_m=tol_m, max_iter=max_iter, weather_grid=weather_grid, weather_time=weather_time,
-                       profile_at=profile_at, plots=plots,
+                       profile_at=profile_at.value, plots=plots,
                        overwrite=overwrite)
     try:
         res = run_plan(opts)
     except SimulationError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        sys.exit(1)
+        ui.fail(str(exc))
     rp, p, po, w = res["release_point"], res["probability"], res["probability_without_wind_error"], res["window"]
     where = f" ({rp['latitude_deg']:.6f}, {rp['longitude_deg']:.6f})" if rp["latitude_deg"] is not None else ""
-    typer.echo(f"release at north {rp['north_m']:.1f} m, east {rp['east_m']:.1f} m{where} ({res['route']['name']} route); "
-               f"P(zone) {100 * p['p']:.1f} % [{100 * p['ci95'][0]:.1f}, {100 * p['ci95'][1]:.1f}], without wind error "
-               f"{100 * po['p']:.1f} %; window P >= {w['p_min']:g}: {w['area_m2'] / 1e6:.3f} km2")
-    typer.echo(f"results in {out}/ ({', '.join(res['outputs'])})")
+    ui.result(res, f"release at north {rp['north_m']:.1f} m, east {rp['east_m']:.1f} m{where} ({res['route']['name']} route); "
+              f"P(zone) {100 * p['p']:.1f} % [{100 * p['ci95'][0]:.1f}, {100 * p['ci95'][1]:.1f}], without wind error "
+              f"{100 * po['p']:.1f} %; window P >= {w['p_min']:g}: {w['area_m2'] / 1e6:.3f} km2",
+              f"results in {out}/ ({', '.join(res['outputs'])})")
     if res["route"]["name"] == "iterative" and not res["route"]["converged"]:
         typer.echo(f"error: the iteration did not converge to --tol-m {tol_m:g} m (miss {res['route']['miss_m']:.1f} m "
                    f"after {res['route']['flights']} flights); results are for the last candidate", err=True)
         sys.exit(1)
+
+
+@app.command()
+def export(
+    fmt: ExportFormat = typer.Argument(..., metavar="FORMAT", help="geojson | kml | csv"),
+    results: Path = typer.Argument(..., metavar="RESULTS_DIR", help="The --out folder of `airdrop simulate` or `airdrop montecarlo`."),
+    out: Path = typer.Option(..., "--out", help="File to write."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace --out if it exists."),
+    quiet: bool = QuietOpt,
+    verbose: bool = VerboseOpt,
+    json_: bool = JsonOpt,
+) -> None:
+    """Put results on a map: the trajectory line, release and landing points, the landing points of every
+    sample, the dispersion ellipses and the CEP circle (GeoJSON RFC 7946, KML 2.2 or CSV; needs
+    release.latitude_deg/longitude_deg in the scenario)."""
+    from .output.export import export as run
+
+    ui = Ui(quiet, verbose, json_)
+    res = run(fmt.value, results, out, overwrite)
+    ui.result(res, f"{res['kind']} results exported as {fmt.value} to {out} ("
+              + ", ".join(f"{v} {k}" for k, v in res["features"].items()) + ")")
 
 
 def main() -> None:

@@ -32,6 +32,9 @@ ImportKind = choices("ImportKind", KINDS)
 Backend = choices("Backend", ("loky", "dask"))  # as montecarlo.runner._check_options accepts
 SolverMethod = choices("SolverMethod", ("auto", "explicit", "rosenbrock"))  # as scenario.schema.Solver.method
 ExportFormat = choices("ExportFormat", ("geojson", "kml", "csv"))
+Sampler = choices("Sampler", ("random", "sobol", "lhs"))  # as montecarlo.sampling accepts
+Centre = choices("Centre", ("mean", "median"))  # plan: the landing centre put on the target
+ProfileAt = choices("ProfileAt", ("release", "descent"))  # plan: where the gridded weather is read
 
 ScenarioArg = typer.Argument(None, help="Scenario YAML file (default: the packaged paper_airdrop.yaml).",
                              show_default=False)
