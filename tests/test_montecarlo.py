@@ -52,11 +52,25 @@ def ref(tmp_path_factory):
 
 
 # ----------------------------------------------------------------------------- reproducibility
+def _run_only(summary: dict) -> dict:
+    """The summary without what says how this invocation ran (backend, workers, plots)."""
+    return {k: v for k, v in summary.items() if k not in ("execution", "plots")}
+
+
 def test_jobs_and_chunking_do_not_change_the_table(ref, tmp_path):
-    run(tmp_path, n=200, seed=42, jobs=2, chunk_size=23)
+    run(tmp_path, n=200, seed=42, jobs=2, chunk_size=23)  # two threads (the default backend)
     assert_frame_equal(table(tmp_path), ref[2], check_exact=True)
     s = json.loads((tmp_path / "summary.json").read_text())
-    assert s == {k: v for k, v in json.loads((ref[0] / "summary.json").read_text()).items() if k != "plots"}
+    assert _run_only(s) == _run_only(json.loads((ref[0] / "summary.json").read_text()))
+    assert s["execution"] == {"backend": "threads", "workers": 2, "chunks": 9, "chunks_flown": 9, "chunks_reused": 0}
+    assert json.loads((tmp_path / "manifest.json").read_text())["execution"] == s["execution"]
+    assert ref[1]["execution"]["workers"] == 1
+
+
+def test_loky_processes_give_the_same_table(ref, tmp_path):
+    s = run(tmp_path, n=40, seed=42, jobs=2, backend="loky", chunk_size=9)
+    assert_frame_equal(table(tmp_path), ref[2].iloc[:40], check_exact=True)
+    assert s["execution"]["backend"] == "loky" and s["execution"]["workers"] == 2
 
 
 def test_dask_local_cluster_gives_the_same_table(ref, tmp_path):
@@ -66,6 +80,15 @@ def test_dask_local_cluster_gives_the_same_table(ref, tmp_path):
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
         run(tmp_path, n=60, seed=42, backend="dask", scheduler=cluster.scheduler_address, chunk_size=10)
     assert_frame_equal(table(tmp_path), ref[2].iloc[:60], check_exact=True)
+
+
+def test_dask_worker_processes_give_the_same_table(ref, tmp_path):
+    pytest.importorskip("distributed")
+    # no scheduler: the runner starts a local cluster of --jobs worker processes, as on a real
+    # cluster each worker unpickles the job and loads the compiled kernel itself
+    s = run(tmp_path, n=12, seed=42, jobs=2, backend="dask", chunk_size=6)
+    assert_frame_equal(table(tmp_path), ref[2].iloc[:12], check_exact=True)
+    assert s["execution"] == {"backend": "dask", "workers": 2, "chunks": 2, "chunks_flown": 2, "chunks_reused": 0}
 
 
 def test_first_samples_do_not_depend_on_n(ref, tmp_path):
@@ -176,7 +199,8 @@ def test_failed_samples_are_recorded_and_the_run_goes_on(tmp_path):
     assert s["miss_distance"]["n"] == (~bad).sum()
 
 
-def test_a_kernel_exception_fails_only_its_sample(tmp_path, monkeypatch):
+@pytest.mark.parametrize("jobs", [1, 2])  # in this thread, and on two worker threads
+def test_a_kernel_exception_fails_only_its_sample(tmp_path, monkeypatch, jobs):
     real = mc.run_batch
     heavy = 100.0  # nominal mass: samples above it "crash" the kernel
 
@@ -186,7 +210,7 @@ def test_a_kernel_exception_fails_only_its_sample(tmp_path, monkeypatch):
         return real(comp, P, gtabs)
 
     monkeypatch.setattr(mc, "run_batch", fragile)
-    run(tmp_path, n=12, seed=2, jobs=1, chunk_size=5)
+    run(tmp_path, n=12, seed=2, jobs=jobs, chunk_size=5)
     df = table(tmp_path)
     crashed = df["vehicle.mass_kg"] > heavy
     assert crashed.any() and (~crashed).any()
@@ -251,7 +275,7 @@ def test_bad_dispersion_exits_2_before_running(tmp_path, dispersions, message):
 
 def test_bad_options_are_input_errors(tmp_path, monkeypatch):
     for kw, message in (({"n": 0}, "at least one"), ({"seed": -1}, "non-negative"), ({"jobs": 0}, "--jobs"),
-                        ({"backend": "spark"}, "loky, dask"), ({"scheduler": "tcp://x:1"}, "needs --backend dask"),
+                        ({"backend": "spark"}, "threads, loky, dask"), ({"scheduler": "tcp://x:1"}, "needs --backend dask"),
                         ({"chunk_size": 0}, "chunk-size"), ({"resume": True}, "nothing to resume")):
         with pytest.raises(InputError, match=message):
             run(tmp_path / "x", **{"n": 5, **kw})

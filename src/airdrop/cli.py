@@ -141,7 +141,8 @@ def montecarlo(
     seed: int = typer.Option(0, "--seed", help="Run seed; sample i depends on (seed, i) only."),
     jobs: int = typer.Option(1, "--jobs", "-j", help="Local workers (-1: all cores)."),
     out: Path = OutOpt,
-    backend: str = typer.Option("loky", "--backend", help="loky (local processes) or dask (distributed; airdrop[dask])."),
+    backend: str = typer.Option("threads", "--backend", help="threads (this process; the default), loky (local "
+                                "processes) or dask (distributed; airdrop[dask]). The samples do not depend on it."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address, e.g. tcp://host:8786 "
                                             "(default with --backend dask: a local cluster of --jobs workers)."),
     resume: bool = typer.Option(False, "--resume", help="Complete an interrupted run in --out, keeping its finished chunks."),

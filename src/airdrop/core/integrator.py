@@ -563,7 +563,7 @@ def fly(p, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, am_axis, 
     return n_rec
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def fly_batch(P, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtabs, am_axis, aa_axis, acoef,
               opts, t_out, n_traj_rows, evrecs, summaries, trajs):
     """Fly every row of ``P`` (n_samples, n_params) in one compiled call.

@@ -1,7 +1,9 @@
 """The ``montecarlo`` job: landing dispersion of a scenario under its ``dispersions:``.
 
 Samples are flown in chunks, each chunk in one compiled call (:func:`airdrop.scenario.compile.run_batch`),
-fanned out with joblib (``loky`` locally, or ``dask`` on a ``distributed`` cluster). Every chunk is
+fanned out over ``threads`` of this process (the default: the kernel releases the GIL, so there is
+no worker start-up and no numba cache load per worker), or with joblib over ``loky`` processes, or
+``dask`` on a ``distributed`` cluster. Every chunk is
 written atomically to ``OUT/chunks/`` as soon as it finishes, next to ``OUT/manifest.json``, so a
 killed run keeps its finished chunks and ``resume=True`` completes it. Sample ``i`` depends only on
 ``(seed, i)`` (see :mod:`airdrop.montecarlo.dispersion`), so the final ``samples.parquet`` does not depend on
@@ -13,6 +15,7 @@ per-axis statistics and normality, ellipses, angle of attack at ejection, sensit
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
 import os
@@ -40,6 +43,7 @@ PRODUCTS = ["samples.parquet", "summary.json", "report.md"]
 PLOT_FILES = ["landing_scatter.png", "probplot_north.png", "probplot_east.png", "miss_distance.png",
               "probplot_miss_distance.png", "aoa_ejection.png"]
 MANIFEST, CHUNKS = "manifest.json", "chunks"
+BACKENDS = ("threads", "loky", "dask")
 FORMAT = "airdrop-montecarlo-1"
 EVENT_FIELDS = {"time_s": L.R_TIME, "altitude_m": L.R_ALT, "qbar_pa": L.R_QBAR, "pitot_qbar_pa": L.R_QBAR_PITOT,
                 "alpha_deg": L.R_ALPHA, "airspeed_mps": L.R_AIRSPEED, "force_n": L.R_FORCE}
@@ -263,8 +267,8 @@ def _check_options(n, seed, jobs, backend, scheduler, chunk_size) -> None:
         raise InputError(f"--seed {seed}: must be a non-negative integer")
     if jobs == 0 or jobs < -1:
         raise InputError(f"--jobs {jobs}: give a positive number of workers (or -1 for all cores)")
-    if backend not in ("loky", "dask"):
-        raise InputError(f"--backend {backend}: allowed: loky, dask")
+    if backend not in BACKENDS:
+        raise InputError(f"--backend {backend}: allowed: {', '.join(BACKENDS)}")
     if scheduler and backend != "dask":
         raise InputError("--scheduler needs --backend dask")
     if chunk_size is not None and chunk_size < 1:
@@ -360,16 +364,65 @@ def _dask_client(scheduler: str | None, jobs: int):
         raise InputError(f"--scheduler {scheduler}: cannot connect to the Dask scheduler ({exc})") from None
 
 
-def execute(job: MonteCarloJob, tasks: list[tuple[int, int]], jobs: int, backend: str, scheduler: str | None):
-    """Yield ``(start, stop, columns)`` per chunk as the chunks finish (any order)."""
+def local_workers(jobs: int) -> int:
+    """Number of local workers for ``--jobs`` (-1: every core this process may run on)."""
+    if jobs > 0:
+        return jobs
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _on_threads(job: MonteCarloJob, tasks: list[tuple[int, int]], workers: int):
+    """Fly the chunks on ``workers`` threads of this process (the kernel runs without the GIL).
+
+    At most two chunks per thread are queued at a time, so finished chunks are written and dropped as
+    they come and the memory stays flat in the number of samples.
+    """
+    if workers == 1:
+        for a, b in tasks:
+            yield run_chunk(job, a, b)
+        return
+    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+    todo = iter(tasks)
+    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="airdrop-montecarlo")
+    try:
+        pending = {pool.submit(run_chunk, job, a, b) for a, b in itertools.islice(todo, 2 * workers)}
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                nxt = next(todo, None)
+                if nxt is not None:
+                    pending.add(pool.submit(run_chunk, job, *nxt))
+                yield fut.result()
+    finally:  # an error or an interrupt: drop the queued chunks, let the running ones finish
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def execute(job: MonteCarloJob, tasks: list[tuple[int, int]], jobs: int, backend: str, scheduler: str | None,
+            info: dict | None = None):
+    """Yield ``(start, stop, columns)`` per chunk as the chunks finish (any order).
+
+    ``info`` (if given) receives ``backend`` and ``workers``, the number of workers actually used.
+    """
+    info = {} if info is None else info
+    info["backend"] = backend
+    if backend == "threads":
+        info["workers"] = max(1, min(local_workers(jobs), len(tasks)))
+        yield from _on_threads(job, tasks, info["workers"])
+        return
     from joblib import Parallel, delayed, parallel_config
 
     calls = (delayed(run_chunk)(job, a, b) for a, b in tasks)
     if backend == "loky":
-        yield from Parallel(n_jobs=jobs, backend="loky", return_as="generator_unordered")(calls)
+        info["workers"] = max(1, min(local_workers(jobs), len(tasks)))
+        yield from Parallel(n_jobs=info["workers"], backend="loky", return_as="generator_unordered")(calls)
         return
     client, cluster = _dask_client(scheduler, jobs)
     try:
+        info["workers"] = int(sum(client.nthreads().values()))
         with parallel_config(backend="dask"):
             yield from Parallel(n_jobs=-1, return_as="generator_unordered")(calls)
     finally:
@@ -379,7 +432,7 @@ def execute(job: MonteCarloJob, tasks: list[tuple[int, int]], jobs: int, backend
 
 
 def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: int = 0, jobs: int = 1,
-                   backend: str = "loky", scheduler: str | None = None, resume: bool = False, plots: bool = False,
+                   backend: str = "threads", scheduler: str | None = None, resume: bool = False, plots: bool = False,
                    overrides: list[str] | None = None, quiet: bool = False, chunk_size: int | None = None,
                    overwrite: bool = False, ejection: str | None = None) -> dict:
     """Run (or resume) a Monte Carlo landing-dispersion study and write its results into ``out``.
@@ -393,9 +446,11 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
     n, seed : int
         Number of samples and run seed (sample ``i`` depends on ``(seed, i)`` only).
     jobs : int
-        Local workers (loky processes, or local Dask workers without ``scheduler``); -1 = all cores.
-    backend : {"loky", "dask"}
-        joblib backend; ``dask`` uses a ``distributed.Client(scheduler)``.
+        Local workers (threads, loky processes, or local Dask worker processes without ``scheduler``);
+        -1 = all cores.
+    backend : {"threads", "loky", "dask"}
+        ``threads`` of this process (no start-up cost), joblib's ``loky`` processes, or ``dask``: a
+        ``distributed.Client(scheduler)``. The sample table is the same with every backend.
     resume : bool
         Complete a run in ``out`` (same scenario, overrides, n, seed, chunk size), keeping its chunks.
     plots, quiet, overwrite : bool
@@ -410,7 +465,8 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
     Returns
     -------
     dict
-        The summary (also written as summary.json); ``_run`` holds wall time and chunk counts.
+        The summary (also written as summary.json; its ``execution`` says which backend and how many
+        workers flew the chunks); ``_run`` holds wall time and chunk counts.
 
     Raises
     ------
@@ -432,7 +488,7 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
         _require_dask()
     out = Path(out)
     manifest = {"format": FORMAT, "airdrop_version": __version__, "scenario": scen.name, "seed": int(seed), "n": int(n),
-                "chunk_size": chunk_size or default_chunk_size(n, jobs if jobs > 0 else (os.cpu_count() or 1)),
+                "chunk_size": chunk_size or default_chunk_size(n, local_workers(jobs)),
                 "scenario_hash": scenario_hash(comp), "dispersions_hash": plan.fingerprint(), "code_hash": code_hash(),
                 "status": "running"}
     nominal = nominal_landing(comp)
@@ -444,13 +500,16 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
     todo = [(a, b) for a, b in ranges if not (resume and _chunk_ok(chunk_path(out, a, b), a, b, schema))]
     reused = len(ranges) - len(todo)
     show = not quiet and sys.stderr.isatty()
+    info = {"backend": backend, "workers": 0}
     with _Progress(n, sum(b - a for a, b in ranges) - sum(b - a for a, b in todo), show) as bar:
-        for a, b, cols in execute(job, todo, jobs, backend, scheduler) if todo else ():
+        for a, b, cols in execute(job, todo, jobs, backend, scheduler, info) if todo else ():
             _write_table(chunk_path(out, a, b), cols, schema)
             bar.advance(b - a)
     assemble(out, ranges, schema)
     df = read_samples(out, job, eject)
     summary = summarize(df, job, nominal, eject, manifest)
+    execution = {**info, "chunks": len(ranges), "chunks_flown": len(todo), "chunks_reused": reused}
+    summary["execution"] = execution  # how this invocation ran; every other key depends on the table only
     write_json(out / "summary.json", summary)
     atomic_write_text(out / "report.md", report(summary))
     if plots:
@@ -458,7 +517,7 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
 
         summary["plots"] = [p.name for p in montecarlo_plots(df, summary, out)]
         write_json(out / "summary.json", summary)
-    write_json(out / MANIFEST, {**manifest, "status": "complete"})
+    write_json(out / MANIFEST, {**manifest, "status": "complete", "execution": execution})
     summary["_run"] = {"wall_s": time.perf_counter() - t0, "chunks": len(ranges), "chunks_reused": reused}
     return summary
 

@@ -300,7 +300,10 @@ def axis_stats(x, *, alpha=0.05):
         xs = x[np.sort(np.random.default_rng(0).choice(n, SHAPIRO_MAX_N, replace=False))]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # small-n kurtosistest / table-range notices
-        from statsmodels.stats.diagnostic import lilliefors
+        try:  # the module itself: statsmodels.stats.diagnostic loads its regression and formula stack (~0.4 s)
+            from statsmodels.stats._lilliefors import lilliefors
+        except ImportError:  # a statsmodels that moved it
+            from statsmodels.stats.diagnostic import lilliefors
         norm.update(shapiro_p=_f(stats.shapiro(xs).pvalue), shapiro_n=int(xs.size),
                     dagostino_p=_f(stats.normaltest(x).pvalue),
                     jarque_bera_p=_f(stats.jarque_bera(x).pvalue),
