@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+WARM   := $(VENV)/.kernels-compiled
 
 .PHONY: demo test lint install bench clean clean-cache
 
@@ -14,13 +15,19 @@ $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[test,dask]'
 	touch $(STAMP)
 
-install: $(STAMP)
+# Compile the numba kernels once, at install, into their on-disk cache (src/airdrop/core/__pycache__),
+# so the first command runs at full speed; again whenever a core source changes
+$(WARM): $(STAMP) $(wildcard src/airdrop/core/*.py)
+	$(BIN)/python -m airdrop.warmup
+	touch $(WARM)
 
-demo: $(STAMP)
+install: $(STAMP) $(WARM)
+
+demo: install
 	$(BIN)/airdrop simulate --out results/demo --overwrite --plots
 	@echo "Results are in results/demo (trajectory.parquet, summary.json, *.png)"
 
-test: $(STAMP)
+test: install
 	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -q
 
@@ -29,7 +36,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/lint-imports
 
-bench: $(STAMP)
+bench: install
 	$(BIN)/python benchmarks/bench_simulate.py
 	$(BIN)/python benchmarks/bench_montecarlo.py
 	$(BIN)/python benchmarks/bench_identify.py
@@ -38,7 +45,7 @@ bench: $(STAMP)
 
 # numba caches are keyed per source file; airdrop.core drops them when any core source changes
 clean-cache:
-	find src -name '*.nbi' -delete; find src -name '*.nbc' -delete
+	find src -name '*.nbi' -delete; find src -name '*.nbc' -delete; rm -f $(WARM)
 
 clean:
 	rm -rf $(VENV) results .pytest_cache
