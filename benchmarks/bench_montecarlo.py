@@ -2,13 +2,16 @@
 
 Run: .venv/bin/python benchmarks/bench_montecarlo.py [--large 100000] [--jobs 2]
 
-1. 1000 samples at --jobs 2, warm (numba cache on disk): the CLI end to end in a fresh process, and
-   in-process with the loky workers already started. Target <= 10 s wall.
+1. 1000 samples at --jobs 2, warm (numba cache on disk): the CLI end to end in a fresh process with
+   the default backend (threads of the one process) and with --backend loky (worker processes), and
+   in-process with the workers already started. Target <= 3 s wall for the fresh CLI run. The CPU
+   time (user + sys of the process and its workers) is printed too: on a shared machine it is the
+   steadier figure.
 2. One job's throughput: dispersed paper flights through one compiled call (run_batch), in simulated
    flight seconds per wall second, against RocketPy's ~2565 (0.23 s for ~590 simulated s). Target >= 10x.
-3. Memory: the CLI with --large samples (default 100,000) and with a tenth of them; peak RSS of the
-   main process and of the largest worker (resource.getrusage of children, /usr/bin/time -v when
-   present). Target: under 1 GiB and flat in N.
+3. Time and memory: the CLI with --large samples (default 100,000) and with a tenth of them; peak
+   RSS of the main process and of the largest worker (resource.getrusage of children, /usr/bin/time
+   -v when present). Targets: 100,000 samples <= 3 min; under 1 GiB and flat in N.
 """
 
 from __future__ import annotations
@@ -35,13 +38,15 @@ def cli_run(args: list[str], time_v: bool = True) -> dict:
     cmd = [sys.executable, "-m", "airdrop.cli", *args]
     if gnu_time:
         cmd = [gnu_time, "-v", *cmd]
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
-    children_peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss  # KiB, max over waited-for descendants
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    children_peak = ru.ru_maxrss  # KiB, max over waited-for descendants
     out = {"wall_s": wall, "rc": r.returncode, "stdout": r.stdout.strip(), "children_peak_mib": children_peak / 1024,
-           "children_peak_is_new": children_peak > before}
+           "children_peak_is_new": children_peak > ru0.ru_maxrss,
+           "cpu_s": ru.ru_utime + ru.ru_stime - ru0.ru_utime - ru0.ru_stime}
     m = re.search(r"Maximum resident set size \(kbytes\): (\d+)", r.stderr)
     if m:
         out["main_peak_mib"] = int(m.group(1)) / 1024
@@ -74,13 +79,13 @@ def throughput(n: int = 300) -> dict:
             "vs_rocketpy": sim / best / ROCKETPY_SIM_S_PER_WALL_S}
 
 
-def in_process(n: int, jobs: int, tmp: Path) -> dict:
-    """run_montecarlo twice in this process: the second run has loky workers already started."""
+def in_process(n: int, jobs: int, tmp: Path, backend: str) -> dict:
+    """run_montecarlo twice in this process: the second run has its workers (and imports) ready."""
     from airdrop.montecarlo.runner import run_montecarlo
 
-    run_montecarlo(None, tmp / "warmup", n=4 * jobs, jobs=jobs, quiet=True, overwrite=True)
+    run_montecarlo(None, tmp / "warmup", n=4 * jobs, jobs=jobs, quiet=True, overwrite=True, backend=backend)
     t0 = time.perf_counter()
-    s = run_montecarlo(None, tmp / "inproc", n=n, jobs=jobs, quiet=True, overwrite=True)
+    s = run_montecarlo(None, tmp / f"inproc_{backend}", n=n, jobs=jobs, quiet=True, overwrite=True, backend=backend)
     return {"wall_s": time.perf_counter() - t0, "n_failed": s["n_failed"], "cep_m": s["cep_m"]}
 
 
@@ -91,13 +96,18 @@ def main() -> None:
     args = ap.parse_args()
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     tmp = Path(tempfile.mkdtemp(prefix="bench_mc_"))
+    load0 = os.getloadavg()[0]
     rows = []
     try:
         cli_run(["montecarlo", "-n", "20", "--jobs", str(args.jobs), "--out", str(tmp / "prime"), "-q"], time_v=False)
-        r = cli_run(["montecarlo", "-n", "1000", "--jobs", str(args.jobs), "--out", str(tmp / "cli1000"), "-q"])
-        rows.append(("1000 samples, CLI in a fresh process", f"{r['wall_s']:.2f} s wall (rc {r['rc']})", "<= 10 s"))
-        ip = in_process(1000, args.jobs, tmp)
-        rows.append(("1000 samples, in-process, workers started", f"{ip['wall_s']:.2f} s wall", "<= 10 s"))
+        for backend in ("threads", "loky"):
+            r = cli_run(["montecarlo", "-n", "1000", "--jobs", str(args.jobs), "--backend", backend,
+                         "--out", str(tmp / f"cli1000_{backend}"), "-q"])
+            rows.append((f"1000 samples, CLI in a fresh process, --backend {backend}",
+                         f"{r['wall_s']:.2f} s wall, {r['cpu_s']:.2f} s CPU (rc {r['rc']})", "<= 3 s"))
+        for backend in ("threads", "loky"):
+            ip = in_process(1000, args.jobs, tmp, backend)
+            rows.append((f"1000 samples, in-process, workers started, {backend}", f"{ip['wall_s']:.2f} s wall", ""))
         tp = throughput()
         rows.append(("one job, dispersed paper flights", f"{tp['ms_per_flight']:.2f} ms per flight, "
                      f"{tp['sim_per_wall']:,.0f} sim s / wall s", ""))
@@ -106,13 +116,14 @@ def main() -> None:
             for n in (args.large // 10, args.large):
                 r = cli_run(["montecarlo", "-n", str(n), "--jobs", str(args.jobs), "--out", str(tmp / f"large{n}"), "-q"])
                 peak = f"main {r.get('main_peak_mib', float('nan')):.0f} MiB, largest process {r['children_peak_mib']:.0f} MiB"
-                rows.append((f"{n} samples, CLI", f"{r['wall_s']:.1f} s wall (rc {r['rc']}), {peak}", "< 1024 MiB, flat"))
+                rows.append((f"{n} samples, CLI", f"{r['wall_s']:.1f} s wall, {r['cpu_s']:.0f} s CPU (rc {r['rc']}), {peak}",
+                             "100,000 in <= 180 s; < 1024 MiB, flat"))
                 if r["rc"] != 0:
                     print(r.get("stderr", ""), file=sys.stderr)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(f"montecarlo benchmark, paper scenario, --jobs {args.jobs}, {os.cpu_count()} cores, "
-          f"load average {os.getloadavg()[0]:.2f}")
+          f"load average {load0:.2f} at the start, {os.getloadavg()[0]:.2f} at the end")
     w = max(len(r[0]) for r in rows)
     for name, value, target in rows:
         print(f"  {name:<{w}}  {value}" + (f"   (target {target})" if target else ""))

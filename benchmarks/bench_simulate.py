@@ -1,13 +1,24 @@
-"""Benchmark of `simulate`: the paper scenario, warm, on one core; and `airdrop --help` start-up.
+"""Benchmark of `simulate`: the paper scenario, warm, on one core; `airdrop --help` start-up; and
+the first run of a new install.
 
-Run: .venv/bin/python benchmarks/bench_simulate.py   (targets: <= 20 ms per flight, --help < 1 s)
+Run: .venv/bin/python benchmarks/bench_simulate.py [--no-cold]
+(targets: <= 20 ms per flight, --help < 1 s, the first command after install as fast as later ones)
+
+The cold rows give each run an empty numba cache of its own (NUMBA_CACHE_DIR), which is what a
+fresh clone has: first the command alone (it compiles the kernels, what a new install without the
+warm-up pays), then `python -m airdrop.warmup` (what `make install` runs once) followed by the
+command, in fresh processes. They take a minute or two.
 """
 
+import argparse
 import os
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
@@ -26,7 +37,38 @@ def timeit(fn, repeat=30):
     return statistics.median(times), min(times)
 
 
+def fresh_run(args: list[str], cache_dir: Path) -> float:
+    """Wall time (s) of ``python -m ARGS`` in a fresh process with the numba cache in ``cache_dir``."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache_dir)}
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", *args], capture_output=True, check=True, env=env)
+    return time.perf_counter() - t0
+
+
+def cold_runs() -> list[str]:
+    """First `simulate` and first 1000-sample `montecarlo` of a new install, without and with the warm-up."""
+    tmp = Path(tempfile.mkdtemp(prefix="bench_cold_"))
+    commands = {"simulate": ["airdrop", "simulate", "--out", str(tmp / "sim"), "--overwrite"],
+                "montecarlo -n 1000 --jobs 2": ["airdrop", "montecarlo", "-n", "1000", "--jobs", "2", "-q",
+                                                "--overwrite", "--out", str(tmp / "mc")]}
+    lines = []
+    try:
+        for name, cmd in commands.items():
+            cold = fresh_run(cmd, tmp / f"cache_cold_{len(lines)}")
+            cache = tmp / f"cache_warm_{len(lines)}"
+            warm_up = fresh_run(["airdrop.warmup"], cache)
+            first = fresh_run(cmd, cache)
+            lines.append(f"first {name}: {cold:.1f} s with an empty cache; after the install-time warm-up "
+                         f"({warm_up:.1f} s, once) {first:.2f} s")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return lines
+
+
 def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--no-cold", action="store_true", help="skip the first-run rows (they compile the kernels)")
+    args = ap.parse_args()
     scen, base, _ = load_scenario(None)
     comp = compile_scenario(scen, base)
     f = run_one(comp)
@@ -43,6 +85,10 @@ def main():
     print(f"  landing only:                   median {med_n * 1e3:.2f} ms, best {min_n * 1e3:.2f} ms")
     print(f"  throughput: {sim_s / med_n:,.0f} simulated s per wall s (RocketPy parachute flight ~2,565)")
     print(f"airdrop --help: median {statistics.median(help_times):.3f} s (target < 1 s)")
+    if not args.no_cold:
+        for line in cold_runs():
+            print(line)
+    print(f"load average {os.getloadavg()[0]:.2f} (2-core machine shared with other jobs: figures are pessimistic)")
 
 
 if __name__ == "__main__":

@@ -321,14 +321,14 @@ def test_sensitivity_linear_ranks_x1_first_with_theoretical_values():
     # x1 masks x2 marginally (Spearman ~0.1) but the partial correlation removes it
     # (Pearson partial correlation of the raw variables: 0.5/sqrt(0.25+1) = 0.447)
     assert rows["x2"]["prcc"] > 0.3 and abs(rows["x2"]["spearman_rho"]) < 0.15
-    # PRCC by an independent route: partial correlations from the inverse of the rank
-    # correlation matrix, -P_iy / sqrt(P_ii P_yy)
+    # PRCC by its definition (Marino et al. 2008): the correlation of the residuals of the ranks of
+    # x_i and of y after least-squares regression on the other inputs' ranks
     names = ["x2", "x3", "x1"]
     ranks = np.column_stack([stats.rankdata(v) for v in (x2, x3, x1, y)])
-    prec = np.linalg.inv(np.corrcoef(ranks, rowvar=False))
     for i, name in enumerate(names):
-        assert rows[name]["prcc"] == pytest.approx(
-            -prec[i, 3] / math.sqrt(prec[i, i] * prec[3, 3]), abs=1e-9)
+        others = np.column_stack([np.ones(y.size), *[ranks[:, j] for j in range(3) if j != i]])
+        rx, ry = (ranks[:, c] - others @ np.linalg.lstsq(others, ranks[:, c], rcond=None)[0] for c in (i, 3))
+        assert rows[name]["prcc"] == pytest.approx(np.corrcoef(rx, ry)[0, 1], abs=1e-9)
     # ranks make PRCC and Spearman invariant to a monotone transform of the output
     r_exp = st.sensitivity(inputs, {"y": np.exp(y / 5)})["outputs"]["y"]["ranking"]
     for row in r_exp:
@@ -339,6 +339,21 @@ def test_sensitivity_linear_ranks_x1_first_with_theoretical_values():
     nan_out = r["outputs"]["with_nan"]
     assert nan_out["n_used"] == y.size - 100 and nan_out["n_dropped"] == 100
     assert nan_out["ranking"][0]["input"] == "x1"
+
+
+def test_prcc_of_collinear_inputs_is_undefined_and_the_rest_still_ranked():
+    rng = np.random.default_rng(11)
+    x1, x3 = rng.normal(size=(2, 2000))
+    x2 = 2.0 * x1 + 1.0  # same ranks as x1: no part of x1 is free of x2
+    y = x1 + 0.3 * x3 + 0.1 * rng.normal(size=x1.size)
+    rows = {r["input"]: r for r in st.sensitivity({"x1": x1, "x2": x2, "x3": x3}, {"y": y})["outputs"]["y"]["ranking"]}
+    assert rows["x1"]["prcc"] is None and rows["x2"]["prcc"] is None
+    # x3 by the definition: residual ranks of x3 and y after regression on the ranks of x1 (= of x2)
+    r1, r3, ry = (stats.rankdata(v) for v in (x1, x3, y))
+    a = np.column_stack([np.ones(y.size), r1])
+    e3, ey = (v - a @ np.linalg.lstsq(a, v, rcond=None)[0] for v in (r3, ry))
+    assert rows["x3"]["prcc"] == pytest.approx(np.corrcoef(e3, ey)[0, 1], abs=1e-9)
+    assert rows["x3"]["prcc"] > 0.5 and rows["x3"]["prcc_p"] < 1e-12
 
 
 def test_sensitivity_nonlinear_square_caught_by_variance_index_not_spearman():

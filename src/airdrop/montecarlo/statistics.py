@@ -390,7 +390,43 @@ def miss_distance_stats(d):
 
 # ---------------------------------------------------------------------- sensitivity
 def _prcc(ranks, ry):
-    """Partial rank correlation of each column of ``ranks`` with ``ry`` and p-values."""
+    """Partial rank correlation of each column of ``ranks`` with ``ry`` and p-values.
+
+    For input ``i`` the residuals of its ranks and of ``ry`` after regression on the other inputs'
+    ranks (with intercept) are correlated [M08]_. Their sums of squares and cross product are the
+    2 x 2 conditional covariance of (x_i, y) given the others, the inverse of the (i, y) block of the
+    precision matrix of all ranks (Schur complement), so one (k+1)-square inverse serves every input
+    (a regression per input costs O(n k^2) each: 15 s at n = 100,000, k = 20).
+    """
+    n, k = ranks.shape
+    df = n - 2 - (k - 1)
+    z = np.column_stack([ranks, ry]).astype(float)
+    z -= z.mean(axis=0)
+    scale = np.sqrt(np.einsum("ij,ij->j", z, z))
+    if np.any(scale <= 0.0):
+        return _prcc_by_regression(ranks, ry)
+    corr = (z.T @ z) / np.outer(scale, scale)
+    if not np.linalg.cond(corr) < 1e10:  # (nearly) collinear inputs: per-input regressions decide which
+        return _prcc_by_regression(ranks, ry)
+    prec = np.linalg.inv(corr)
+    res = []
+    for i in range(k):
+        cond = np.linalg.inv(prec[np.ix_([i, k], [i, k])])  # covariance of (x_i, y) given the other inputs
+        sx, sy = math.sqrt(max(cond[0, 0], 0.0)) * scale[i], math.sqrt(max(cond[1, 1], 0.0)) * scale[k]
+        res.append(_prcc_value(cond[0, 1] * scale[i] * scale[k], sx, sy, n, df))
+    return res
+
+
+def _prcc_value(cross, sx, sy, n, df):
+    """PRCC and its t-test p-value from the residuals' cross product and norms (None: degenerate)."""
+    if df < 1 or sx <= 1e-9 * n or sy <= 1e-9 * n:  # collinear inputs / too few samples
+        return None, None
+    r = float(np.clip(cross / (sx * sy), -1.0, 1.0))
+    return r, (0.0 if abs(r) == 1.0 else 2.0 * stats.t.sf(abs(r) * math.sqrt(df / (1 - r * r)), df))
+
+
+def _prcc_by_regression(ranks, ry):
+    """:func:`_prcc` by one least-squares regression per input (robust to collinear inputs)."""
     n, k = ranks.shape
     df = n - 2 - (k - 1)
     res = []
@@ -398,13 +434,7 @@ def _prcc(ranks, ry):
         a = np.column_stack([np.ones(n), np.delete(ranks, i, axis=1)])
         rx = ranks[:, i] - a @ np.linalg.lstsq(a, ranks[:, i], rcond=None)[0]
         rr = ry - a @ np.linalg.lstsq(a, ry, rcond=None)[0]
-        sx, sy = np.sqrt(rx @ rx), np.sqrt(rr @ rr)
-        if df < 1 or sx <= 1e-9 * n or sy <= 1e-9 * n:  # collinear inputs / too few samples
-            res.append((None, None))
-            continue
-        r = float(np.clip(rx @ rr / (sx * sy), -1.0, 1.0))
-        res.append((r, 0.0 if abs(r) == 1.0 else
-                    2.0 * stats.t.sf(abs(r) * math.sqrt(df / (1 - r * r)), df)))
+        res.append(_prcc_value(rx @ rr, np.sqrt(rx @ rx), np.sqrt(rr @ rr), n, df))
     return res
 
 
