@@ -14,8 +14,8 @@ per-axis statistics and normality, ellipses, angle of attack at ejection, sensit
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
-import itertools
 import json
 import math
 import os
@@ -38,12 +38,12 @@ from ..output.io import (
 from ..scenario import load_scenario, scenario_dict
 from ..scenario.compile import Compiled, compile_scenario, run_batch, run_one
 from .dispersion import DispersionPlan, gust_seeds, parse_dispersions
+from .execution import BACKENDS, ProgressBar, execute, local_workers, require_dask
 
 PRODUCTS = ["samples.parquet", "summary.json", "report.md"]
 PLOT_FILES = ["landing_scatter.png", "probplot_north.png", "probplot_east.png", "miss_distance.png",
               "probplot_miss_distance.png", "aoa_ejection.png"]
 MANIFEST, CHUNKS = "manifest.json", "chunks"
-BACKENDS = ("threads", "loky", "dask")
 FORMAT = "airdrop-montecarlo-1"
 EVENT_FIELDS = {"time_s": L.R_TIME, "altitude_m": L.R_ALT, "qbar_pa": L.R_QBAR, "pitot_qbar_pa": L.R_QBAR_PITOT,
                 "alpha_deg": L.R_ALPHA, "airspeed_mps": L.R_AIRSPEED, "force_n": L.R_FORCE}
@@ -275,6 +275,21 @@ def _check_options(n, seed, jobs, backend, scheduler, chunk_size) -> None:
         raise InputError(f"--chunk-size {chunk_size}: must be at least 1")
 
 
+def _check_out(out: Path, overwrite: bool) -> None:
+    """Refuse an output folder that holds a run or results, unless ``overwrite`` (nothing is written)."""
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: exists and is not a folder")
+    if not out.is_dir() or overwrite:
+        return
+    if [p for p in [out / MANIFEST, *(out / CHUNKS).glob("chunk_*.parquet")] if p.exists()]:
+        raise InputError(f"--out {out}: holds a Monte Carlo run ({MANIFEST}, {CHUNKS}/); pass --resume to complete "
+                         "it or --overwrite to start afresh")
+    present = [p for p in PRODUCTS if (out / p).exists()]
+    if present:
+        raise InputError(f"--out {out}: already holds results ({', '.join(present)}); choose another folder or "
+                         "pass --overwrite")
+
+
 def _prepare(out: Path, manifest: dict, resume: bool, overwrite: bool, chunk_size: int | None) -> dict:
     """Check or create the output folder and the manifest; returns the manifest in force."""
     mpath = out / MANIFEST
@@ -295,140 +310,13 @@ def _prepare(out: Path, manifest: dict, resume: bool, overwrite: bool, chunk_siz
             raise InputError(f"--resume: {out} holds a different run; mismatch in " + "; ".join(diff)
                              + ". Resume with the same scenario, --set, -n, --seed and --chunk-size, or start afresh")
         return manifest
-    stale = [p.name for p in [mpath, *sorted((out / CHUNKS).glob("chunk_*.parquet"))] if p.exists()] if out.is_dir() else []
-    if stale and not overwrite:
-        raise InputError(f"--out {out}: holds a Monte Carlo run ({MANIFEST}, {CHUNKS}/); pass --resume to complete "
-                         "it or --overwrite to start afresh")
+    _check_out(out, overwrite)
     prepare_out_dir(out, PRODUCTS, overwrite)
     if overwrite:
         for p in [mpath, *(out / CHUNKS).glob("chunk_*.parquet"), *(out / n for n in PLOT_FILES)]:
             p.unlink(missing_ok=True)
     write_json(mpath, manifest)
     return manifest
-
-
-# ----------------------------------------------------------------------------- execution
-class _Progress:
-    """A rich progress bar on stderr, or nothing (quiet, or stderr is not a terminal)."""
-
-    def __init__(self, total: int, done: int, enabled: bool):
-        self.bar = None
-        if enabled:
-            from rich.console import Console
-            from rich.progress import (
-                BarColumn,
-                MofNCompleteColumn,
-                Progress,
-                TextColumn,
-                TimeRemainingColumn,
-            )
-
-            self.bar = Progress(TextColumn("montecarlo"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                                console=Console(stderr=True), transient=True)
-            self.task = self.bar.add_task("samples", total=total, completed=done)
-
-    def __enter__(self):
-        if self.bar is not None:
-            self.bar.start()
-        return self
-
-    def advance(self, k: int) -> None:
-        if self.bar is not None:
-            self.bar.advance(self.task, k)
-
-    def __exit__(self, *exc):
-        if self.bar is not None:
-            self.bar.stop()
-
-
-def _require_dask():
-    """The ``distributed`` module (optional extra ``airdrop[dask]``), imported lazily."""
-    try:
-        import distributed
-    except ImportError:
-        raise InputError("--backend dask needs Dask: pip install 'airdrop[dask]'") from None
-    return distributed
-
-
-def _dask_client(scheduler: str | None, jobs: int):
-    """A ``distributed.Client`` of ``scheduler``, or of a new local cluster of ``jobs`` processes."""
-    distributed = _require_dask()
-    try:
-        if scheduler:
-            return distributed.Client(scheduler, timeout="10s"), None
-        workers = jobs if jobs > 0 else None
-        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                           dashboard_address=None)
-        return distributed.Client(cluster), cluster
-    except (OSError, TimeoutError) as exc:
-        raise InputError(f"--scheduler {scheduler}: cannot connect to the Dask scheduler ({exc})") from None
-
-
-def local_workers(jobs: int) -> int:
-    """Number of local workers for ``--jobs`` (-1: every core this process may run on)."""
-    if jobs > 0:
-        return jobs
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
-def _on_threads(job: MonteCarloJob, tasks: list[tuple[int, int]], workers: int):
-    """Fly the chunks on ``workers`` threads of this process (the kernel runs without the GIL).
-
-    At most two chunks per thread are queued at a time, so finished chunks are written and dropped as
-    they come and the memory stays flat in the number of samples.
-    """
-    if workers == 1:
-        for a, b in tasks:
-            yield run_chunk(job, a, b)
-        return
-    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
-
-    todo = iter(tasks)
-    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="airdrop-montecarlo")
-    try:
-        pending = {pool.submit(run_chunk, job, a, b) for a, b in itertools.islice(todo, 2 * workers)}
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                nxt = next(todo, None)
-                if nxt is not None:
-                    pending.add(pool.submit(run_chunk, job, *nxt))
-                yield fut.result()
-    finally:  # an error or an interrupt: drop the queued chunks, let the running ones finish
-        pool.shutdown(wait=True, cancel_futures=True)
-
-
-def execute(job: MonteCarloJob, tasks: list[tuple[int, int]], jobs: int, backend: str, scheduler: str | None,
-            info: dict | None = None):
-    """Yield ``(start, stop, columns)`` per chunk as the chunks finish (any order).
-
-    ``info`` (if given) receives ``backend`` and ``workers``, the number of workers actually used.
-    """
-    info = {} if info is None else info
-    info["backend"] = backend
-    if backend == "threads":
-        info["workers"] = max(1, min(local_workers(jobs), len(tasks)))
-        yield from _on_threads(job, tasks, info["workers"])
-        return
-    from joblib import Parallel, delayed, parallel_config
-
-    calls = (delayed(run_chunk)(job, a, b) for a, b in tasks)
-    if backend == "loky":
-        info["workers"] = max(1, min(local_workers(jobs), len(tasks)))
-        yield from Parallel(n_jobs=info["workers"], backend="loky", return_as="generator_unordered")(calls)
-        return
-    client, cluster = _dask_client(scheduler, jobs)
-    try:
-        info["workers"] = int(sum(client.nthreads().values()))
-        with parallel_config(backend="dask"):
-            yield from Parallel(n_jobs=-1, return_as="generator_unordered")(calls)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: int = 0, jobs: int = 1,
@@ -485,26 +373,34 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
                          "nothing varies between samples (see scenarios/paper_airdrop.yaml for an example)")
     eject = ejection_event(comp, ejection)
     if backend == "dask":
-        _require_dask()
+        require_dask()
     out = Path(out)
-    manifest = {"format": FORMAT, "airdrop_version": __version__, "scenario": scen.name, "seed": int(seed), "n": int(n),
-                "chunk_size": chunk_size or default_chunk_size(n, local_workers(jobs)),
-                "scenario_hash": scenario_hash(comp), "dispersions_hash": plan.fingerprint(), "code_hash": code_hash(),
-                "status": "running"}
+    size = chunk_size or default_chunk_size(n, local_workers(jobs))
     nominal = nominal_landing(comp)
-    manifest = _prepare(out, manifest, resume, overwrite, chunk_size)
     job = MonteCarloJob(comp, plan, int(seed), nominal["north_m"], nominal["east_m"],
                         comp.gust_table(0).shape[0] if scen.environment.turbulence is not None else 0)
-    schema = _schema(job.columns())
-    ranges = chunk_ranges(n, int(manifest["chunk_size"]))
-    todo = [(a, b) for a, b in ranges if not (resume and _chunk_ok(chunk_path(out, a, b), a, b, schema))]
-    reused = len(ranges) - len(todo)
-    show = not quiet and sys.stderr.isatty()
     info = {"backend": backend, "workers": 0}
-    with _Progress(n, sum(b - a for a, b in ranges) - sum(b - a for a, b in todo), show) as bar:
-        for a, b, cols in execute(job, todo, jobs, backend, scheduler, info) if todo else ():
-            _write_table(chunk_path(out, a, b), cols, schema)
-            bar.advance(b - a)
+    flights = None
+    with contextlib.ExitStack() as running:  # an error or an interrupt stops the flights
+        if backend == "threads" and not resume:  # fly while the manifest is hashed and written (no chunk is
+            _check_out(out, overwrite)  # written before it); a folder that must not be replaced stops first
+            flights = running.enter_context(contextlib.closing(execute(run_chunk, job, chunk_ranges(n, size), jobs,
+                                                                       backend, scheduler, info)))
+        manifest = {"format": FORMAT, "airdrop_version": __version__, "scenario": scen.name, "seed": int(seed),
+                    "n": int(n), "chunk_size": size, "scenario_hash": scenario_hash(comp),
+                    "dispersions_hash": plan.fingerprint(), "code_hash": code_hash(), "status": "running"}
+        manifest = _prepare(out, manifest, resume, overwrite, chunk_size)
+        schema = _schema(job.columns())
+        ranges = chunk_ranges(n, int(manifest["chunk_size"]))
+        todo = [(a, b) for a, b in ranges if not (resume and _chunk_ok(chunk_path(out, a, b), a, b, schema))]
+        reused = len(ranges) - len(todo)
+        if flights is None and todo:
+            flights = running.enter_context(contextlib.closing(execute(run_chunk, job, todo, jobs, backend, scheduler, info)))
+        show = not quiet and sys.stderr.isatty()
+        with ProgressBar(n, sum(b - a for a, b in ranges) - sum(b - a for a, b in todo), show) as bar:
+            for a, b, cols in flights if todo else ():
+                _write_table(chunk_path(out, a, b), cols, schema)
+                bar.advance(b - a)
     assemble(out, ranges, schema)
     df = read_samples(out, job, eject)
     summary = summarize(df, job, nominal, eject, manifest)
