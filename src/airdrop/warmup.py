@@ -50,7 +50,7 @@ def warm_up() -> dict:
 
 
 def main() -> int:
-    print("airdrop: compiling the flight kernels into numba's cache (once per install; 20-40 s) ...", flush=True)
+    print("airdrop: compiling the flight kernels into numba's cache (once per install; 20-40 s on an idle machine) ...", flush=True)
     r = warm_up()
     sigs = ", ".join(f"{k} {v}" for k, v in r["signatures"].items())
     print(f"airdrop: kernels ready in {r['wall_s']:.1f} s (signatures: {sigs})", flush=True)
