@@ -209,7 +209,8 @@ def montecarlo(
     seed: int = typer.Option(0, "--seed", help="Run seed; sample i depends on (seed, i) only."),
     jobs: int = typer.Option(1, "--jobs", "-j", help="Local workers (-1: all cores)."),
     out: Path = OutOpt,
-    backend: Backend = typer.Option("loky", "--backend", help="loky (local processes) or dask (distributed; airdrop[dask])."),
+    backend: Backend = typer.Option("threads", "--backend", help="threads (this process; the default), loky (local "
+                                    "processes) or dask (distributed; airdrop[dask]). The samples do not depend on it."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address, e.g. tcp://host:8786 "
                                             "(default with --backend dask: a local cluster of --jobs workers)."),
     resume: bool = typer.Option(False, "--resume", help="Complete an interrupted run in --out, keeping its finished chunks."),
@@ -264,7 +265,7 @@ def montecarlo(
     st = s.get("stopping")
     if st:
         hw = "n/a" if st["half_width_pct"] is None else f"{st['half_width_pct']:.2f} %"
-        ui.info(f"--until-cep-ci: {st['reason']} after {st['n_flown']} samples (CEP 95 % interval half-width {hw}, "
+        ui.say(f"--until-cep-ci: {st['reason']} after {st['n_flown']} samples (CEP 95 % interval half-width {hw}, "
                 f"target {st['target_half_width_pct']:g} %)")
 
 

@@ -29,7 +29,7 @@ def choices(name: str, values) -> type[Enum]:
 
 
 ImportKind = choices("ImportKind", KINDS)
-Backend = choices("Backend", ("loky", "dask"))  # as montecarlo.runner._check_options accepts
+Backend = choices("Backend", ("threads", "loky", "dask"))  # as montecarlo.execution.BACKENDS
 SolverMethod = choices("SolverMethod", ("auto", "explicit", "rosenbrock"))  # as scenario.schema.Solver.method
 ExportFormat = choices("ExportFormat", ("geojson", "kml", "csv"))
 Sampler = choices("Sampler", ("random", "sobol", "lhs"))  # as montecarlo.sampling accepts

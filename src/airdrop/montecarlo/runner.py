@@ -1,7 +1,9 @@
 """The ``montecarlo`` job: landing dispersion of a scenario under its ``dispersions:``.
 
 Samples are flown in chunks, each chunk in one compiled call (:func:`airdrop.scenario.compile.run_batch`),
-fanned out with joblib (``loky`` locally, or ``dask`` on a ``distributed`` cluster). Every chunk is
+fanned out over ``threads`` of this process (the default: the kernel releases the GIL, so there is
+no worker start-up and no numba cache load per worker), or with joblib over ``loky`` processes, or
+``dask`` on a ``distributed`` cluster. Every chunk is
 written atomically to ``OUT/chunks/`` as soon as it finishes, next to ``OUT/manifest.json``, so a
 killed run keeps its finished chunks and ``resume=True`` completes it. Sample ``i`` depends only on
 ``(seed, i)`` (see :mod:`airdrop.montecarlo.dispersion`), so the final ``samples.parquet`` does not depend on
@@ -12,6 +14,7 @@ per-axis statistics and normality, ellipses, angle of attack at ejection, sensit
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -38,6 +41,7 @@ from ..scenario import scenario_dict
 from ..scenario.compile import Compiled, compile_scenario, run_batch, run_one
 from ..scenario.loaded import resolve
 from .dispersion import DispersionPlan, gust_seeds, parse_dispersions
+from .execution import BACKENDS, ProgressBar, execute, local_workers, require_dask
 from .sampling import Sampler
 from .stopping import Rounds, check_target, landings
 
@@ -276,12 +280,27 @@ def _check_options(n, seed, jobs, backend, scheduler, chunk_size) -> None:
         raise InputError(f"--seed {seed}: must be a non-negative integer")
     if jobs == 0 or jobs < -1:
         raise InputError(f"--jobs {jobs}: give a positive number of workers (or -1 for all cores)")
-    if backend not in ("loky", "dask"):
-        raise InputError(f"--backend {backend}: allowed: loky, dask")
+    if backend not in BACKENDS:
+        raise InputError(f"--backend {backend}: allowed: {', '.join(BACKENDS)}")
     if scheduler and backend != "dask":
         raise InputError("--scheduler needs --backend dask")
     if chunk_size is not None and chunk_size < 1:
         raise InputError(f"--chunk-size {chunk_size}: must be at least 1")
+
+
+def _check_out(out: Path, overwrite: bool) -> None:
+    """Refuse an output folder that holds a run or results, unless ``overwrite`` (nothing is written)."""
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: exists and is not a folder")
+    if not out.is_dir() or overwrite:
+        return
+    if [p for p in [out / MANIFEST, *(out / CHUNKS).glob("chunk_*.parquet")] if p.exists()]:
+        raise InputError(f"--out {out}: holds a Monte Carlo run ({MANIFEST}, {CHUNKS}/); pass --resume to complete "
+                         "it or --overwrite to start afresh")
+    present = [p for p in PRODUCTS if (out / p).exists()]
+    if present:
+        raise InputError(f"--out {out}: already holds results ({', '.join(present)}); choose another folder or "
+                         "pass --overwrite")
 
 
 def _prepare(out: Path, manifest: dict, resume: bool, overwrite: bool, chunk_size: int | None) -> dict:
@@ -305,10 +324,7 @@ def _prepare(out: Path, manifest: dict, resume: bool, overwrite: bool, chunk_siz
             raise InputError(f"--resume: {out} holds a different run; mismatch in " + "; ".join(diff)
                              + ". Resume with the same scenario, --set, -n, --seed and --chunk-size, or start afresh")
         return manifest
-    stale = [p.name for p in [mpath, *sorted((out / CHUNKS).glob("chunk_*.parquet"))] if p.exists()] if out.is_dir() else []
-    if stale and not overwrite:
-        raise InputError(f"--out {out}: holds a Monte Carlo run ({MANIFEST}, {CHUNKS}/); pass --resume to complete "
-                         "it or --overwrite to start afresh")
+    _check_out(out, overwrite)
     prepare_out_dir(out, PRODUCTS, overwrite)
     if overwrite:
         for p in [mpath, *(out / CHUNKS).glob("chunk_*.parquet"), *(out / n for n in PLOT_FILES)]:
@@ -317,83 +333,8 @@ def _prepare(out: Path, manifest: dict, resume: bool, overwrite: bool, chunk_siz
     return manifest
 
 
-# ----------------------------------------------------------------------------- execution
-class _Progress:
-    """A rich progress bar on stderr, or nothing (quiet, or stderr is not a terminal)."""
-
-    def __init__(self, total: int, done: int, enabled: bool):
-        self.bar = None
-        if enabled:
-            from rich.console import Console
-            from rich.progress import (
-                BarColumn,
-                MofNCompleteColumn,
-                Progress,
-                TextColumn,
-                TimeRemainingColumn,
-            )
-
-            self.bar = Progress(TextColumn("montecarlo"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                                console=Console(stderr=True), transient=True)
-            self.task = self.bar.add_task("samples", total=total, completed=done)
-
-    def __enter__(self):
-        if self.bar is not None:
-            self.bar.start()
-        return self
-
-    def advance(self, k: int) -> None:
-        if self.bar is not None:
-            self.bar.advance(self.task, k)
-
-    def __exit__(self, *exc):
-        if self.bar is not None:
-            self.bar.stop()
-
-
-def _require_dask():
-    """The ``distributed`` module (optional extra ``airdrop[dask]``), imported lazily."""
-    try:
-        import distributed
-    except ImportError:
-        raise InputError("--backend dask needs Dask: pip install 'airdrop[dask]'") from None
-    return distributed
-
-
-def _dask_client(scheduler: str | None, jobs: int):
-    """A ``distributed.Client`` of ``scheduler``, or of a new local cluster of ``jobs`` processes."""
-    distributed = _require_dask()
-    try:
-        if scheduler:
-            return distributed.Client(scheduler, timeout="10s"), None
-        workers = jobs if jobs > 0 else None
-        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                           dashboard_address=None)
-        return distributed.Client(cluster), cluster
-    except (OSError, TimeoutError) as exc:
-        raise InputError(f"--scheduler {scheduler}: cannot connect to the Dask scheduler ({exc})") from None
-
-
-def execute(job: MonteCarloJob, tasks: list[tuple[int, int]], jobs: int, backend: str, scheduler: str | None):
-    """Yield ``(start, stop, columns)`` per chunk as the chunks finish (any order)."""
-    from joblib import Parallel, delayed, parallel_config
-
-    calls = (delayed(run_chunk)(job, a, b) for a, b in tasks)
-    if backend == "loky":
-        yield from Parallel(n_jobs=jobs, backend="loky", return_as="generator_unordered")(calls)
-        return
-    client, cluster = _dask_client(scheduler, jobs)
-    try:
-        with parallel_config(backend="dask"):
-            yield from Parallel(n_jobs=-1, return_as="generator_unordered")(calls)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-
-
 def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: int = 0, jobs: int = 1,
-                   backend: str = "loky", scheduler: str | None = None, resume: bool = False, plots: bool = False,
+                   backend: str = "threads", scheduler: str | None = None, resume: bool = False, plots: bool = False,
                    overrides: list[str] | None = None, quiet: bool = False, chunk_size: int | None = None,
                    overwrite: bool = False, ejection: str | None = None, sampler: str = "random",
                    until_cep_ci: float | None = None, total_effects: int | None = None) -> dict:
@@ -408,9 +349,11 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
     n, seed : int
         Number of samples and run seed (sample ``i`` depends on ``(seed, i)`` only).
     jobs : int
-        Local workers (loky processes, or local Dask workers without ``scheduler``); -1 = all cores.
-    backend : {"loky", "dask"}
-        joblib backend; ``dask`` uses a ``distributed.Client(scheduler)``.
+        Local workers (threads, loky processes, or local Dask worker processes without ``scheduler``);
+        -1 = all cores.
+    backend : {"threads", "loky", "dask"}
+        ``threads`` of this process (no start-up cost), joblib's ``loky`` processes, or ``dask``: a
+        ``distributed.Client(scheduler)``. The sample table is the same with every backend.
     resume : bool
         Complete a run in ``out`` (same scenario, overrides, n, seed, chunk size), keeping its chunks.
     plots, quiet, overwrite : bool
@@ -433,7 +376,8 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
     Returns
     -------
     dict
-        The summary (also written as summary.json); ``_run`` holds wall time and chunk counts.
+        The summary (also written as summary.json; its ``execution`` says which backend and how many
+        workers flew the chunks); ``_run`` holds wall time and chunk counts.
 
     Raises
     ------
@@ -458,33 +402,44 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
 
         check_total_effects(total_effects, len(plan.factors))
     if backend == "dask":
-        _require_dask()
+        require_dask()
     out = Path(out)
-    manifest = {"format": FORMAT, "airdrop_version": __version__, "scenario": scen.name, "seed": int(seed), "n": int(n),
-                "chunk_size": chunk_size or default_chunk_size(n, jobs if jobs > 0 else (os.cpu_count() or 1)),
-                "scenario_hash": scenario_hash(comp), "dispersions_hash": plan.fingerprint(), "code_hash": code_hash(),
-                "sampler": sampler, "until_cep_ci": until_cep_ci, "status": "running"}
+    size = chunk_size or default_chunk_size(n, local_workers(jobs))
     nominal = nominal_landing(comp)
-    manifest = _prepare(out, manifest, resume, overwrite, chunk_size)
     job = MonteCarloJob(comp, plan, int(seed), nominal["north_m"], nominal["east_m"],
                         comp.gust_table(0).shape[0] if scen.environment.turbulence is not None else 0,
                         sampling, reference_of(scen))
-    schema = _schema(job.columns())
     rounds = Rounds(n, until_cep_ci, nominal, int(seed))
+    info = {"backend": backend, "workers": 0}
     ranges: list[tuple[int, int]] = []
-    reused = 0
-    show = not quiet and sys.stderr.isatty()
-    with _Progress(n, 0, show) as bar:
-        for lo, hi in rounds:  # one round of all n samples, unless --until-cep-ci
-            part = [(lo + a, lo + b) for a, b in chunk_ranges(hi - lo, int(manifest["chunk_size"]))]
-            todo = [(a, b) for a, b in part if not (resume and _chunk_ok(chunk_path(out, a, b), a, b, schema))]
-            bar.advance(sum(b - a for a, b in part) - sum(b - a for a, b in todo))
-            for a, b, cols in execute(job, todo, jobs, backend, scheduler) if todo else ():
-                _write_table(chunk_path(out, a, b), cols, schema)
-                bar.advance(b - a)
-            ranges, reused = ranges + part, reused + len(part) - len(todo)
-            if until_cep_ci is not None:
-                rounds.observe(*landings([chunk_path(out, a, b) for a, b in part]))
+    reused = flown = 0
+    early = None
+    with contextlib.ExitStack() as running:  # an error or an interrupt stops the flights
+        if backend == "threads" and not resume and until_cep_ci is None:  # fly while the manifest is hashed and
+            _check_out(out, overwrite)  # written (no chunk is written before it); a folder that must not be replaced stops first
+            early = running.enter_context(contextlib.closing(execute(run_chunk, job, chunk_ranges(n, size), jobs,
+                                                                     backend, scheduler, info)))
+        manifest = {"format": FORMAT, "airdrop_version": __version__, "scenario": scen.name, "seed": int(seed),
+                    "n": int(n), "chunk_size": size, "scenario_hash": scenario_hash(comp),
+                    "dispersions_hash": plan.fingerprint(), "code_hash": code_hash(), "sampler": sampler,
+                    "until_cep_ci": until_cep_ci, "status": "running"}
+        manifest = _prepare(out, manifest, resume, overwrite, chunk_size)
+        schema = _schema(job.columns())
+        show = not quiet and sys.stderr.isatty()
+        with ProgressBar(n, 0, show) as bar:
+            for lo, hi in rounds:  # one round of all n samples, unless --until-cep-ci
+                part = [(lo + a, lo + b) for a, b in chunk_ranges(hi - lo, int(manifest["chunk_size"]))]
+                todo = [(a, b) for a, b in part if not (resume and _chunk_ok(chunk_path(out, a, b), a, b, schema))]
+                bar.advance(sum(b - a for a, b in part) - sum(b - a for a, b in todo))
+                flights = early if early is not None else (
+                    running.enter_context(contextlib.closing(execute(run_chunk, job, todo, jobs, backend, scheduler, info)))
+                    if todo else ())
+                for a, b, cols in flights:
+                    _write_table(chunk_path(out, a, b), cols, schema)
+                    bar.advance(b - a)
+                ranges, reused, flown = ranges + part, reused + len(part) - len(todo), flown + len(todo)
+                if until_cep_ci is not None:
+                    rounds.observe(*landings([chunk_path(out, a, b) for a, b in part]))
     assemble(out, ranges, with_parquet_metadata(schema, {"scenario": scen.name, "scenario_hash": manifest["scenario_hash"],
                                                          "seed": str(int(seed)), "n": str(int(n))}))
     df = read_samples(out, job, eject)
@@ -496,6 +451,8 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
 
         fly = lambda dj, m: _in_memory(dj, m, int(manifest["chunk_size"]), jobs, backend, scheduler)  # noqa: E731
         summary["sensitivity"] = se.merge(summary["sensitivity"], se.total_effects(job, total_effects, fly))
+    execution = {**info, "chunks": len(ranges), "chunks_flown": flown, "chunks_reused": reused}
+    summary["execution"] = execution  # how this invocation ran; every other key depends on the table only
     write_json(out / "summary.json", summary)
     atomic_write_text(out / "report.md", report(summary))
     if plots:
@@ -503,14 +460,14 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
 
         summary["plots"] = [p.name for p in montecarlo_plots(df, summary, out)]
         write_json(out / "summary.json", summary)
-    write_json(out / MANIFEST, {**manifest, "status": "complete"})
+    write_json(out / MANIFEST, {**manifest, "status": "complete", "execution": execution})
     summary["_run"] = {"wall_s": time.perf_counter() - t0, "chunks": len(ranges), "chunks_reused": reused}
     return summary
 
 
 def _in_memory(job: MonteCarloJob, n: int, size: int, jobs: int, backend: str, scheduler) -> dict:
     """Fly samples 0 .. n - 1 of ``job`` and return their columns in sample order (nothing written)."""
-    parts = sorted(execute(job, chunk_ranges(n, size), jobs, backend, scheduler), key=lambda t: t[0])
+    parts = sorted(execute(run_chunk, job, chunk_ranges(n, size), jobs, backend, scheduler), key=lambda t: t[0])
     return {c: np.concatenate([p[2][c] for p in parts]) for c in parts[0][2]}
 
 
