@@ -261,10 +261,11 @@ def test_help_shows_examples_one_per_line():
 
 def test_choices_are_listed_in_help_and_enforced():
     from airdrop.importers import KINDS
+    from airdrop.montecarlo.execution import BACKENDS
     from airdrop.scenario.schema import Solver
 
     assert "|".join(KINDS) in run_cli("import", "--help").stdout
-    assert "<loky|dask>" in run_cli("montecarlo", "--help").stdout
+    assert "<" + "|".join(BACKENDS) + ">" in run_cli("montecarlo", "--help").stdout
     methods = Solver.model_fields["method"].annotation.__args__
     assert "|".join(methods) in run_cli("simulate", "--help").stdout
     r = run_cli("import", "bogus", "x.csv", "--out", "o")
