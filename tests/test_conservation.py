@@ -11,7 +11,6 @@ import pytest
 from conftest import reference_drop
 
 from airdrop.core import layout as L
-from airdrop.core.aerodynamics import CS_DEPLOYED, CS_FROM, CS_TO, N_CS
 from airdrop.core.dynamics import dcm, energy_and_impulses
 from airdrop.core.integrator import initial_state
 from airdrop.scenario import validate_data
@@ -38,9 +37,9 @@ def _free_body(alpha26):
 
 def _invariants(comp, y):
     chutes = comp.p[L.N_GLOBAL:L.N_GLOBAL + L.N_CHUTE].reshape(1, L.N_CHUTE)
-    cs = np.zeros((1, N_CS))
-    cs[0, CS_DEPLOYED] = 1.0
-    cs[0, CS_FROM] = cs[0, CS_TO] = 1.0
+    cs = np.zeros((1, L.N_CS))
+    cs[0, L.CS_DEPLOYED] = 1.0
+    cs[0, L.CS_FROM] = cs[0, L.CS_TO] = 1.0
     rt = np.array([comp.p[L.G_MASS], comp.p[L.G_IXX], comp.p[L.G_IYY], comp.p[L.G_IZZ]])
     t, pb, lb = energy_and_impulses(y, chutes, cs, rt, 0.0, 1.0)
     r = dcm(y[9:13] / np.linalg.norm(y[9:13]))

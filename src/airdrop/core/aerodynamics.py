@@ -27,20 +27,6 @@ from numba import njit
 
 from . import layout as L
 
-INFL_INSTANT = 0
-INFL_POWER = 1
-AM_NONE = 0
-AM_CANOPY = 1
-AM_FIXED = 2
-
-# runtime canopy state columns (kernel-owned array ``cs``)
-CS_DEPLOYED = 0
-CS_T0 = 1  # start of the current opening transition, s
-CS_FROM = 2  # opening ratio at the start of the transition
-CS_TO = 3  # target opening ratio (reef ratio or 1)
-CS_TSEP = 4  # separation time for unloading (NaN: none)
-N_CS = 5
-
 
 @njit(cache=True, error_model="numpy")
 def opening(pc, cs, t):
@@ -64,12 +50,12 @@ def opening(pc, cs, t):
     dgeo_dt : float
         Rate of change of ``geo``, 1/s.
     """
-    if cs[CS_DEPLOYED] == 0.0:
+    if cs[L.CS_DEPLOYED] == 0.0:
         return 0.0, 0.0, 0.0
-    f0 = cs[CS_FROM]
-    f1 = cs[CS_TO]
-    if pc[L.C_INFL_MODEL] == INFL_POWER and pc[L.C_FILL_TIME] > 0.0:
-        tau = (t - cs[CS_T0]) / pc[L.C_FILL_TIME]
+    f0 = cs[L.CS_FROM]
+    f1 = cs[L.CS_TO]
+    if pc[L.C_INFL_MODEL] == L.INFL_POWER and pc[L.C_FILL_TIME] > 0.0:
+        tau = (t - cs[L.CS_T0]) / pc[L.C_FILL_TIME]
         if tau < 1.0:
             if tau <= 0.0:
                 return f0, f0, 0.0
@@ -84,7 +70,7 @@ def opening(pc, cs, t):
 @njit(cache=True, error_model="numpy")
 def unloading(pc, cs, t):
     """Unloading factor K_off (Cao & Wei eq. 8); 1 when no separation has acted on this canopy."""
-    tsep = cs[CS_TSEP]
+    tsep = cs[L.CS_TSEP]
     if math.isnan(tsep) or t < tsep:
         return 1.0
     p5 = pc[L.C_UNLOAD_TIME]
@@ -134,36 +120,36 @@ def apparent_mass(pc, cs, t, rho, drho_dt):
     da : numpy.ndarray
         Their time derivatives (per s).
     """
-    a = np.zeros(4)
-    da = np.zeros(4)
+    a = np.zeros(L.N_ALPHA)
+    da = np.zeros(L.N_ALPHA)
     model = pc[L.C_AM_MODEL]
-    if model == AM_NONE or cs[CS_DEPLOYED] == 0.0:
+    if model == L.AM_NONE or cs[L.CS_DEPLOYED] == 0.0:
         return a, da
     _, s, ds = opening(pc, cs, t)
     if s <= 0.0:
         return a, da
     s15 = s ** 1.5
-    if model == AM_CANOPY:
+    if model == L.AM_CANOPY:
         rp = pc[L.C_PROJ_RATIO] * math.sqrt(pc[L.C_AREA] / math.pi)
         vol = 2.0 / 3.0 * math.pi * rp ** 3
         base = rho * vol * s15
-        a[0] = pc[L.C_K11] * base
-        a[1] = pc[L.C_K33] * base
-        a[2] = pc[L.C_K66] * base * rp * rp * s
-        a[3] = 0.0
+        a[L.ALPHA11] = pc[L.C_K11] * base
+        a[L.ALPHA33] = pc[L.C_K33] * base
+        a[L.ALPHA66] = pc[L.C_K66] * base * rp * rp * s
+        a[L.ALPHA26] = 0.0
         g = drho_dt / rho if rho > 0.0 else 0.0  # a rejected trial step far above the atmosphere
-        da[0] = a[0] * (g + 1.5 * ds / s)
-        da[1] = a[1] * (g + 1.5 * ds / s)
-        da[2] = a[2] * (g + 2.5 * ds / s)
+        da[L.ALPHA11] = a[L.ALPHA11] * (g + 1.5 * ds / s)
+        da[L.ALPHA33] = a[L.ALPHA33] * (g + 1.5 * ds / s)
+        da[L.ALPHA66] = a[L.ALPHA66] * (g + 2.5 * ds / s)
     else:
-        a[0] = pc[L.C_A11] * s15
-        a[1] = pc[L.C_A33] * s15
-        a[2] = pc[L.C_A66] * s15 * s
-        a[3] = pc[L.C_A26] * s * s
-        da[0] = a[0] * 1.5 * ds / s
-        da[1] = a[1] * 1.5 * ds / s
-        da[2] = a[2] * 2.5 * ds / s
-        da[3] = a[3] * 2.0 * ds / s
+        a[L.ALPHA11] = pc[L.C_A11] * s15
+        a[L.ALPHA33] = pc[L.C_A33] * s15
+        a[L.ALPHA66] = pc[L.C_A66] * s15 * s
+        a[L.ALPHA26] = pc[L.C_A26] * s * s
+        da[L.ALPHA11] = a[L.ALPHA11] * 1.5 * ds / s
+        da[L.ALPHA33] = a[L.ALPHA33] * 1.5 * ds / s
+        da[L.ALPHA66] = a[L.ALPHA66] * 2.5 * ds / s
+        da[L.ALPHA26] = a[L.ALPHA26] * 2.0 * ds / s
     return a, da
 
 
@@ -189,12 +175,12 @@ def _bilinear(xs, ys, grid, x, y):
 
 
 @njit(cache=True, error_model="numpy")
-def payload_aero(p, mach_axis, alpha_axis, coef, va, rates, qbar, mach):
+def payload_aero(par, mach_axis, alpha_axis, coef, va, rates, qbar, mach):
     """Aerodynamic force and moment on the payload in body axes (N, N m), about the centre of mass.
 
     Parameters
     ----------
-    p : numpy.ndarray
+    par : numpy.ndarray
         Parameter vector (uses reference area, length, cd, Cmq).
     mach_axis, alpha_axis : numpy.ndarray
         Table axes (Mach, total angle of attack in deg); empty for the constant-cd model.
@@ -203,7 +189,7 @@ def payload_aero(p, mach_axis, alpha_axis, coef, va, rates, qbar, mach):
     va : numpy.ndarray
         Air-relative velocity of the centre of mass in body axes, m/s.
     rates : numpy.ndarray
-        Body rates (p, q, r), rad/s.
+        Body rates (roll, pitch, yaw rate), rad/s.
     qbar, mach : float
         Dynamic pressure (Pa) and Mach number at the centre of mass.
     """
@@ -212,10 +198,10 @@ def payload_aero(p, mach_axis, alpha_axis, coef, va, rates, qbar, mach):
     speed = math.sqrt(va[0] ** 2 + va[1] ** 2 + va[2] ** 2)
     if speed < 1e-9:
         return f, m
-    s = p[L.G_REF_AREA]
-    lref = p[L.G_REF_LENGTH]
+    s = par[L.G_REF_AREA]
+    lref = par[L.G_REF_LENGTH]
     if mach_axis.size == 0:
-        k = -qbar * s * p[L.G_CD] / speed
+        k = -qbar * s * par[L.G_CD] / speed
         f[0] = k * va[0]
         f[1] = k * va[1]
         f[2] = k * va[2]
@@ -235,7 +221,7 @@ def payload_aero(p, mach_axis, alpha_axis, coef, va, rates, qbar, mach):
             # the wind (M_y = q S L Cm for cross-flow along +z); e_x x c_hat = (0, -cz, cy)
             m[1] = qbar * s * lref * cm * cz
             m[2] = -qbar * s * lref * cm * cy
-    damp = qbar * s * lref * lref / (2.0 * speed) * p[L.G_CMQ]
+    damp = qbar * s * lref * lref / (2.0 * speed) * par[L.G_CMQ]
     m[1] += damp * rates[1]
     m[2] += damp * rates[2]
     return f, m

@@ -12,10 +12,13 @@ The atmosphere state passed to the kernels is a small float array ``atm`` built 
 :func:`us76_state` or :func:`table_state`; :func:`air` evaluates it.
 """
 
+from __future__ import annotations
+
 import math
 
 import numpy as np
 from numba import njit
+from numpy.typing import ArrayLike
 
 # US76 constants (Table 2 of the standard)
 R_STAR = 8.31432  # J/(mol K), universal gas constant as the standard defines it
@@ -36,12 +39,12 @@ ATM_TABLE = 1.0
 _N_LAYERS = 8
 
 
-def geopotential_m(z_m):
+def geopotential_m(z_m: ArrayLike) -> np.ndarray:
     """Geopotential altitude H (m') from geometric altitude z (m), US76 eq. (18)."""
     return R_EARTH * np.asarray(z_m, dtype=float) / (R_EARTH + np.asarray(z_m, dtype=float))
 
 
-def us76_state(temperature_offset_k=0.0):
+def us76_state(temperature_offset_k: float = 0.0) -> np.ndarray:
     """Build the atmosphere state for US76 shifted by ``temperature_offset_k`` (K).
 
     Returns
@@ -67,7 +70,7 @@ def us76_fill(atm, dT):
         atm[3 + _N_LAYERS + i] = _layer_pressure(atm[2 + _N_LAYERS + i], atm[2 + i], _LAPSE[i], dh)
 
 
-def table_state(altitude_m, pressure_pa, temperature_k):
+def table_state(altitude_m: ArrayLike, pressure_pa: ArrayLike, temperature_k: ArrayLike) -> np.ndarray:
     """Build the atmosphere state for a sounding table (sorted by altitude, geometric m).
 
     Returns ``[model, n, alt(n), ln p(n), T(n)]``. Between rows T and ln p are interpolated linearly;
@@ -149,7 +152,7 @@ def air(atm, z, density_scale):
     return rho, p, t, a
 
 
-def air_vec(atm, z_m, density_scale=1.0):
+def air_vec(atm: np.ndarray, z_m: ArrayLike, density_scale: float = 1.0) -> np.ndarray:
     """Vectorised :func:`air` for plotting and tests: arrays (rho, p, T, a)."""
     z = np.atleast_1d(np.asarray(z_m, float))
     out = np.empty((4, z.size))

@@ -1,9 +1,39 @@
-"""Where each number sits in the flat parameter vector ``p`` that the compiled kernels read.
+"""Every index of the compiled core in one place: the slot table.
 
-The thin layer (`airdrop.scenario.compile`) fills ``p`` from a scenario and keeps a map from dotted scenario
-paths (``parachutes.main.cd``) to indices, so Monte Carlo and identification change a parameter by
-writing one float. Blocks: globals, then one block per parachute, then one block per event.
+- The flat parameter vector ``par`` that the kernels read. The thin layer
+  (`airdrop.scenario.compile`) fills it from a scenario and keeps a map from dotted scenario paths
+  (``parachutes.main.cd``) to indices, so Monte Carlo and identification change a parameter by
+  writing one float. Blocks: globals (``G_*``), then one block per parachute (``C_*``, starting at
+  :func:`chute_base`), then one block per event (``E_*``, starting at :func:`event_base`).
+- The 13-value state vector (``Y_*``), the diagnostics ``rhs`` writes (``A_*``), the runtime canopy
+  state (``CS_*``), the event structure and runtime event state (``EI_*`` / ``ES_*``), the event
+  record (``R_*``), the summary vector (``S_*``), the trajectory row (``T_*``, derived from
+  ``TRAJ_COLUMNS``) and the solver options (``O_*``).
+
+See docs/model.md for the frames and equations behind the state vector.
 """
+
+from numba import njit
+
+# --- state vector (JSBSim's eU/eV/eW style) -------------------------------------------------
+# position of the centre of mass C in the local north-east-down frame, m
+Y_NORTH = 0
+Y_EAST = 1
+Y_DOWN = 2
+# velocity of C in body axes (x forward along the system axis, y right, z down), m/s
+Y_U = 3
+Y_V = 4
+Y_W = 5
+# body rates about x, y, z (roll, pitch, yaw rate), rad/s
+Y_P = 6
+Y_Q = 7
+Y_R = 8
+# attitude quaternion body -> NED, scalar first
+Y_Q0 = 9
+Y_Q1 = 10
+Y_Q2 = 11
+Y_Q3 = 12
+N_STATE = 13
 
 # --- global block --------------------------------------------------------------------------
 G_GROUND_ALT = 0  # ground altitude, m
@@ -68,11 +98,36 @@ C_CD_MACH2 = 19  # drag-law extension: cd *= 1 + k M^2, -
 C_CD_RE = 20  # drag-law extension: cd *= 1 + k ln(Re / 1e5), Re on the nominal diameter, -
 N_CHUTE = 21
 
+# model codes stored in the parachute block
+INFL_INSTANT = 0  # C_INFL_MODEL
+INFL_POWER = 1
+AM_NONE = 0  # C_AM_MODEL
+AM_CANOPY = 1
+AM_FIXED = 2
+
 # --- event block ----------------------------------------------------------------------------
 E_VALUE = 0  # trigger value: time s, altitude m, or pitot dynamic pressure Pa
 E_DELAY = 1  # delay after the referenced event, s
 E_JETTISON = 2  # mass dropped when the event fires, kg
 N_EVENT_FIXED = 3  # followed by one reef ratio per parachute (NaN: no change)
+
+
+@njit(cache=True)
+def chute_base(i):
+    """Index of parachute ``i``'s first slot (``C_*`` offsets follow) in the parameter vector."""
+    return N_GLOBAL + i * N_CHUTE
+
+
+@njit(cache=True)
+def event_base(e, n_chutes):
+    """Index of event ``e``'s first slot (``E_*`` offsets, then the reef ratios) in the parameter vector."""
+    return N_GLOBAL + n_chutes * N_CHUTE + e * (N_EVENT_FIXED + n_chutes)
+
+
+@njit(cache=True)
+def n_params(n_chutes, n_events):
+    """Length of the parameter vector for ``n_chutes`` parachutes and ``n_events`` events."""
+    return event_base(n_events, n_chutes)
 
 # event kinds (integer table)
 K_TIME = 0
@@ -80,23 +135,76 @@ K_ALTITUDE = 1
 K_QBAR = 2
 K_AFTER = 3
 
+# --- event structure ``ev_int`` (n_events, N_EI), integers ------------------------------------
+EI_KIND = 0  # K_*
+EI_REF = 1  # event a K_AFTER event follows
+EI_ARMED_BY = 2  # event that arms this one (-1: armed at release)
+EI_DIRECTION = 3  # pitot crossing direction: 1 rising, -1 falling, 0 any
+N_EI = 4
+
+# --- runtime event state ``es`` (n_events, N_ES), kernel-owned --------------------------------
+ES_FIRED = 0
+ES_ARMED = 1
+ES_TSCHED = 2  # scheduled firing time for time/after events (NaN: not scheduled)
+ES_GPREV = 3  # last value of the event function for state events
+N_ES = 4
+
+# --- runtime canopy state ``cs`` (n_chutes, N_CS), kernel-owned --------------------------------
+CS_DEPLOYED = 0
+CS_T0 = 1  # start of the current opening transition, s
+CS_FROM = 2  # opening ratio at the start of the transition
+CS_TO = 3  # target opening ratio (reef ratio or 1)
+CS_TSEP = 4  # separation time for unloading (NaN: none)
+N_CS = 5
+
+# --- runtime mass properties ``rt`` -------------------------------------------------------------
+RT_MASS = 0  # kg
+RT_IXX = 1  # kg m2, about the centre of mass
+RT_IYY = 2
+RT_IZZ = 3
+N_RT = 4
+
+# --- diagnostics ``aux`` written by dynamics.rhs ----------------------------------------------
+A_QBAR = 0  # dynamic pressure at the centre of mass, Pa
+A_MACH = 1
+A_AIRSPEED = 2  # m/s
+A_ALPHA = 3  # total angle of attack, deg
+A_PITOT = 4  # nose pitot dynamic pressure, Pa
+A_FORCE = 5  # canopy pull on the payload, N
+N_AUX = 6
+
+# --- apparent mass of one canopy about its own centre (aerodynamics.apparent_mass) -------------
+ALPHA11 = 0  # kg
+ALPHA33 = 1  # kg (= alpha22)
+ALPHA66 = 2  # kg m2 (= alpha55)
+ALPHA26 = 3  # kg m (= -alpha35)
+N_ALPHA = 4
+
+# --- apparent mass transferred to the centre of mass (dynamics.transfer_to_cm) -----------------
+AC_UU = 0  # A_uu, kg
+AC_VV = 1  # A_vv = A_ww, kg
+AC_VR = 2  # A_vr, kg m
+AC_WQ = 3  # A_wq, kg m
+AC_RR = 4  # A_qq = A_rr, kg m2
+N_AC = 5
+
 # --- per-event record written by the kernel -------------------------------------------------
-R_FIRED = 0
-R_TIME = 1
-R_NORTH = 2
-R_EAST = 3
-R_ALT = 4
-R_QBAR = 5
-R_QBAR_PITOT = 6
-R_ALPHA = 7
-R_AIRSPEED = 8
-R_MASS = 9
-R_FORCE = 10
-N_EVREC = 11
 EVREC_NAMES = (
     "fired", "time_s", "north_m", "east_m", "altitude_m", "qbar_pa", "pitot_qbar_pa",
     "alpha_deg", "airspeed_mps", "mass_kg", "force_n",
 )
+N_EVREC = len(EVREC_NAMES)
+R_FIRED = EVREC_NAMES.index("fired")
+R_TIME = EVREC_NAMES.index("time_s")
+R_NORTH = EVREC_NAMES.index("north_m")
+R_EAST = EVREC_NAMES.index("east_m")
+R_ALT = EVREC_NAMES.index("altitude_m")
+R_QBAR = EVREC_NAMES.index("qbar_pa")
+R_QBAR_PITOT = EVREC_NAMES.index("pitot_qbar_pa")
+R_ALPHA = EVREC_NAMES.index("alpha_deg")
+R_AIRSPEED = EVREC_NAMES.index("airspeed_mps")
+R_MASS = EVREC_NAMES.index("mass_kg")
+R_FORCE = EVREC_NAMES.index("force_n")
 
 # --- summary vector -----------------------------------------------------------------------------
 S_STATUS = 0
@@ -114,9 +222,9 @@ S_REJECTED = 11
 S_RHS = 12
 S_LAST_TIME = 13
 S_LAST_ALT = 14
-S_STATE = 15  # final state vector (13 values) at the end of the run
-S_STIFF_STEPS = 28  # steps taken by the Rosenbrock method
-N_SUMMARY = 29
+S_STATE = 15  # final state vector (N_STATE values) at the end of the run
+S_STIFF_STEPS = S_STATE + N_STATE  # steps taken by the Rosenbrock method
+N_SUMMARY = S_STIFF_STEPS + 1
 
 STATUS_LANDED = 0
 STATUS_STEP_CAP = 1
@@ -140,6 +248,23 @@ TRAJ_COLUMNS = (
     "mass_kg", "force_n", "stage",
 )
 N_TRAJ = len(TRAJ_COLUMNS)
+T_TIME = TRAJ_COLUMNS.index("time_s")
+T_NORTH = TRAJ_COLUMNS.index("north_m")
+T_EAST = TRAJ_COLUMNS.index("east_m")
+T_ALT = TRAJ_COLUMNS.index("altitude_m")
+T_V_NORTH = TRAJ_COLUMNS.index("v_north_mps")
+T_V_EAST = TRAJ_COLUMNS.index("v_east_mps")
+T_V_UP = TRAJ_COLUMNS.index("v_up_mps")
+T_AIRSPEED = TRAJ_COLUMNS.index("airspeed_mps")
+T_MACH = TRAJ_COLUMNS.index("mach")
+T_QBAR = TRAJ_COLUMNS.index("qbar_pa")
+T_ALPHA = TRAJ_COLUMNS.index("alpha_deg")
+T_PITCH = TRAJ_COLUMNS.index("pitch_deg")
+T_YAW = TRAJ_COLUMNS.index("yaw_deg")
+T_ROLL = TRAJ_COLUMNS.index("roll_deg")
+T_MASS = TRAJ_COLUMNS.index("mass_kg")
+T_FORCE = TRAJ_COLUMNS.index("force_n")
+T_STAGE = TRAJ_COLUMNS.index("stage")
 
 # --- solver options vector --------------------------------------------------------------------
 O_RTOL = 0
@@ -154,3 +279,13 @@ O_EVENT_TOL = 8  # s
 O_EVENT_ROWS = 9  # 1: also write trajectory rows at events and landing; 0: only at t_out
 O_METHOD = 10  # 0 auto (explicit, stiff detection switches to Rosenbrock), 1 explicit, 2 Rosenbrock
 N_OPTS = 11
+
+# --- stiffness switch state ``sw`` (integrator.update_stiffness), kernel-owned ------------------
+SW_STIFF = 0  # 1 while the Rosenbrock method is in use
+SW_N_STIFF = 1  # consecutive stiff-looking explicit steps
+SW_N_CALM = 2  # calm explicit steps since the last stiff-looking one
+SW_COOLDOWN = 3  # explicit steps left before the stiffness test may switch again
+SW_BACKOFF = 4  # length of the next cooldown, steps
+SW_H_EXPLICIT = 5  # explicit step size when the switch happened, s
+SW_SEG_N = 6  # Rosenbrock steps since the last pay-off check
+N_SW = 7

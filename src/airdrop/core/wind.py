@@ -54,49 +54,49 @@ def _interp_table(tab, z):
 
 
 @njit(cache=True, error_model="numpy")
-def mean_wind(model, p, tab, z):
+def mean_wind(model, par, tab, z):
     """Mean wind at geometric altitude ``z`` (m): (north, east) in m/s, air velocity over ground."""
-    agl = z - p[L.G_GROUND_ALT]
+    agl = z - par[L.G_GROUND_ALT]
     wn = 0.0
     we = 0.0
-    frm = math.radians(p[L.G_WIND_FROM])
+    frm = math.radians(par[L.G_WIND_FROM])
     dn = -math.cos(frm)  # unit vector the air moves toward
     de = -math.sin(frm)
     if model == W_CONSTANT:
-        wn = p[L.G_WIND_SPEED] * dn
-        we = p[L.G_WIND_SPEED] * de
+        wn = par[L.G_WIND_SPEED] * dn
+        we = par[L.G_WIND_SPEED] * de
     elif model == W_TABLE:
         e, n = _interp_table(tab, z)
-        wn = p[L.G_WIND_SCALE] * n
-        we = p[L.G_WIND_SCALE] * e
+        wn = par[L.G_WIND_SCALE] * n
+        we = par[L.G_WIND_SCALE] * e
     elif model == W_POWER:
         if agl > 0.0:
-            u = p[L.G_WIND_SPEED] * (agl / p[L.G_WIND_REF_ALT]) ** p[L.G_WIND_EXPONENT]
+            u = par[L.G_WIND_SPEED] * (agl / par[L.G_WIND_REF_ALT]) ** par[L.G_WIND_EXPONENT]
             wn = u * dn
             we = u * de
     elif model == W_LOG:
-        z0 = p[L.G_WIND_ROUGHNESS]
+        z0 = par[L.G_WIND_ROUGHNESS]
         if agl > z0:
-            u = p[L.G_WIND_SPEED] * math.log(agl / z0) / math.log(p[L.G_WIND_REF_ALT] / z0)
+            u = par[L.G_WIND_SPEED] * math.log(agl / z0) / math.log(par[L.G_WIND_REF_ALT] / z0)
             wn = u * dn
             we = u * de
     elif model == W_PROFILE:
-        n = int(p[L.G_WIND_NODES])
+        n = int(par[L.G_WIND_NODES])
         a0 = L.G_WIND_NODE_ALT
-        if z <= p[a0] or n == 1:
-            we = p[L.G_WIND_NODE_EAST]
-            wn = p[L.G_WIND_NODE_NORTH]
-        elif z >= p[a0 + n - 1]:
-            we = p[L.G_WIND_NODE_EAST + n - 1]
-            wn = p[L.G_WIND_NODE_NORTH + n - 1]
+        if z <= par[a0] or n == 1:
+            we = par[L.G_WIND_NODE_EAST]
+            wn = par[L.G_WIND_NODE_NORTH]
+        elif z >= par[a0 + n - 1]:
+            we = par[L.G_WIND_NODE_EAST + n - 1]
+            wn = par[L.G_WIND_NODE_NORTH + n - 1]
         else:
             k = 0
-            while p[a0 + k + 1] < z:
+            while par[a0 + k + 1] < z:
                 k += 1
-            w = (z - p[a0 + k]) / (p[a0 + k + 1] - p[a0 + k])
-            we = p[L.G_WIND_NODE_EAST + k] + w * (p[L.G_WIND_NODE_EAST + k + 1] - p[L.G_WIND_NODE_EAST + k])
-            wn = p[L.G_WIND_NODE_NORTH + k] + w * (p[L.G_WIND_NODE_NORTH + k + 1] - p[L.G_WIND_NODE_NORTH + k])
-    shear = p[L.G_WIND_SHEAR]
+            w = (z - par[a0 + k]) / (par[a0 + k + 1] - par[a0 + k])
+            we = par[L.G_WIND_NODE_EAST + k] + w * (par[L.G_WIND_NODE_EAST + k + 1] - par[L.G_WIND_NODE_EAST + k])
+            wn = par[L.G_WIND_NODE_NORTH + k] + w * (par[L.G_WIND_NODE_NORTH + k + 1] - par[L.G_WIND_NODE_NORTH + k])
+    shear = par[L.G_WIND_SHEAR]
     if shear != 0.0 and agl > 0.0:
         wn += shear * agl / 1000.0 * dn
         we += shear * agl / 1000.0 * de
@@ -128,14 +128,15 @@ def gust(gtab, t, scale):
 
 
 @njit(cache=True, error_model="numpy")
-def wind_ned(model, p, tab, gtab, z, t):
+def wind_ned(model, par, tab, gtab, z, t):
     """Total wind (north, east, down) in m/s at altitude ``z`` and time ``t``."""
-    wn, we = mean_wind(model, p, tab, z)
-    gn, ge, gd = gust(gtab, t, p[L.G_TURB_SCALE])
+    wn, we = mean_wind(model, par, tab, z)
+    gn, ge, gd = gust(gtab, t, par[L.G_TURB_SCALE])
     return wn + gn, we + ge, gd
 
 
-def dryden_gusts(sigma_mps, length_m, airspeed_mps, duration_s, seed, dt_s=0.1):
+def dryden_gusts(sigma_mps: float, length_m: float, airspeed_mps: float, duration_s: float, seed: int,
+                 dt_s: float = 0.1) -> np.ndarray:
     """Dryden turbulence as a (time, north, east, down) table.
 
     Each component is white noise shaped by the first-order Dryden filter

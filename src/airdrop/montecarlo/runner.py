@@ -46,7 +46,7 @@ EVENT_FIELDS = {"time_s": L.R_TIME, "altitude_m": L.R_ALT, "qbar_pa": L.R_QBAR, 
 STATUS_KERNEL_ERROR = -1  # the kernel raised instead of returning a status
 ROW_GROUP = 16384  # rows per row group of samples.parquet
 GUST_BATCH_BYTES = 64e6  # cap on the gust tables of one compiled call (turbulent scenarios)
-# Cao & Wei (2020), 1000 Monte Carlo runs (/work/shared/paper/NOTES.md)
+# Cao & Wei (2020), 1000 Monte Carlo runs (the paper, sec. 3.1.2, Figures 9-14)
 PAPER = {"cep_m": 779.05, "north_cep_m": 794.55, "north_mean_m": 300.0, "north_std_m": 1084.0,
          "east_cep_m": 115.29, "east_mean_m": 3.0, "east_std_m": 153.0, "miss_mean_m": 892.50,
          "miss_std_m": 641.20, "miss_max_m": 2000.0, "aoa_share_below_20deg": 0.90}
@@ -207,8 +207,8 @@ def default_chunk_size(n: int, jobs: int) -> int:
 def scenario_hash(comp: Compiled) -> str:
     """SHA-256 of the scenario (after overrides) and its compiled tables and code version."""
     h = hashlib.sha256(json.dumps(scenario_dict(comp.scenario), sort_keys=True).encode())
-    for arr in (comp.p, comp.ev_int, comp.deploy, comp.release, comp.atm, comp.wtab, comp.am_axis, comp.aa_axis,
-                comp.acoef, comp.opts):
+    for arr in (comp.p, comp.ev_int, comp.deploy, comp.release, comp.atm, comp.wtab, comp.mach_axis, comp.alpha_axis,
+                comp.aero_coef, comp.opts):
         h.update(np.ascontiguousarray(arr).tobytes())
     h.update(__version__.encode())
     return h.hexdigest()

@@ -15,10 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from ..core import layout as L
-from ..core.aerodynamics import AM_CANOPY, AM_FIXED, AM_NONE, INFL_INSTANT, INFL_POWER
 from ..core.atmosphere import table_state, us76_state
 from ..core.integrator import fly, fly_batch
-from ..core.sequence import EI_ARMED_BY, EI_DIRECTION, EI_KIND, EI_REF
 from ..core.wind import (
     W_CONSTANT,
     W_LOG,
@@ -52,9 +50,9 @@ class Compiled:
     wmodel: int
     wtab: np.ndarray
     gtab: np.ndarray
-    am_axis: np.ndarray
-    aa_axis: np.ndarray
-    acoef: np.ndarray
+    mach_axis: np.ndarray
+    alpha_axis: np.ndarray
+    aero_coef: np.ndarray
     opts: np.ndarray
     base_dir: Path = field(default_factory=Path.cwd)
 
@@ -148,7 +146,7 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
     names = [c.name for c in s.parachutes]
     enames = [e.name for e in s.sequence]
     nc, ne = len(names), len(enames)
-    n = L.N_GLOBAL + nc * L.N_CHUTE + ne * (L.N_EVENT_FIXED + nc)
+    n = L.n_params(nc, ne)
     p = np.zeros(n)
     idx: dict[str, int] = {}
 
@@ -205,22 +203,22 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
         put(f"release.rates_dps.{k}", slot, rel.rates_dps[k])
 
     for i, c in enumerate(s.parachutes):
-        b = L.N_GLOBAL + i * L.N_CHUTE
+        b = L.chute_base(i)
         pre = f"parachutes.{c.name}."
         put(pre + "cd", b + L.C_CD, c.cd)
         put(pre + "area_m2", b + L.C_AREA, c.area_m2)
         put(pre + "offset_m", b + L.C_OFFSET, c.offset_m)
         if c.inflation.model == "power":
-            p[b + L.C_INFL_MODEL] = INFL_POWER
+            p[b + L.C_INFL_MODEL] = L.INFL_POWER
             put(pre + "inflation.fill_time_s", b + L.C_FILL_TIME, c.inflation.fill_time_s)
             put(pre + "inflation.gain", b + L.C_GAIN, c.inflation.gain)
             put(pre + "inflation.exponent", b + L.C_EXPONENT, c.inflation.exponent)
         else:
-            p[b + L.C_INFL_MODEL] = INFL_INSTANT
+            p[b + L.C_INFL_MODEL] = L.INFL_INSTANT
         put(pre + "unloading.initial_ratio", b + L.C_UNLOAD_RATIO, c.unloading.initial_ratio)
         put(pre + "unloading.recovery_time_s", b + L.C_UNLOAD_TIME, c.unloading.recovery_time_s)
         am = c.apparent_mass
-        p[b + L.C_AM_MODEL] = {"none": AM_NONE, "canopy": AM_CANOPY, "fixed": AM_FIXED}[am.model]
+        p[b + L.C_AM_MODEL] = {"none": L.AM_NONE, "canopy": L.AM_CANOPY, "fixed": L.AM_FIXED}[am.model]
         for key, slot in (("k11", L.C_K11), ("k33", L.C_K33), ("k66", L.C_K66), ("projected_diameter_ratio", L.C_PROJ_RATIO),
                           ("alpha11_kg", L.C_A11), ("alpha33_kg", L.C_A33), ("alpha66_kgm2", L.C_A66), ("alpha26_kgm", L.C_A26)):
             put(pre + "apparent_mass." + key, b + slot, getattr(am, key))
@@ -228,28 +226,28 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
         put(pre + "drag_law.mach2", b + L.C_CD_MACH2, c.drag_law.mach2)
         put(pre + "drag_law.reynolds_slope", b + L.C_CD_RE, c.drag_law.reynolds_slope)
 
-    ev_int = np.full((ne, 4), -1, dtype=np.int64)
+    ev_int = np.full((ne, L.N_EI), -1, dtype=np.int64)
     deploy = np.zeros((ne, nc), dtype=np.int8)
     release = np.zeros((ne, nc), dtype=np.int8)
     for j, e in enumerate(s.sequence):
-        b = L.N_GLOBAL + nc * L.N_CHUTE + j * (L.N_EVENT_FIXED + nc)
+        b = L.event_base(j, nc)
         pre = f"sequence.{e.name}."
         wh = e.when
         if wh.time_s is not None:
-            ev_int[j, EI_KIND] = L.K_TIME
+            ev_int[j, L.EI_KIND] = L.K_TIME
             put(pre + "when.time_s", b + L.E_VALUE, wh.time_s)
         elif wh.altitude_m is not None:
-            ev_int[j, EI_KIND] = L.K_ALTITUDE
+            ev_int[j, L.EI_KIND] = L.K_ALTITUDE
             put(pre + "when.altitude_m", b + L.E_VALUE, wh.altitude_m)
         elif wh.dynamic_pressure_pa is not None:
-            ev_int[j, EI_KIND] = L.K_QBAR
+            ev_int[j, L.EI_KIND] = L.K_QBAR
             put(pre + "when.dynamic_pressure_pa", b + L.E_VALUE, wh.dynamic_pressure_pa)
         else:
-            ev_int[j, EI_KIND] = L.K_AFTER
-            ev_int[j, EI_REF] = enames.index(wh.after.event)
+            ev_int[j, L.EI_KIND] = L.K_AFTER
+            ev_int[j, L.EI_REF] = enames.index(wh.after.event)
             put(pre + "when.after.delay_s", b + L.E_DELAY, wh.after.delay_s)
-        ev_int[j, EI_ARMED_BY] = enames.index(wh.armed_by) if wh.armed_by else -1
-        ev_int[j, EI_DIRECTION] = {"any": 0, "rising": 1, "falling": -1}[wh.direction]
+        ev_int[j, L.EI_ARMED_BY] = enames.index(wh.armed_by) if wh.armed_by else -1
+        ev_int[j, L.EI_DIRECTION] = {"any": 0, "rising": 1, "falling": -1}[wh.direction]
         put(pre + "jettison_kg", b + L.E_JETTISON, e.jettison_kg)
         for i, cname in enumerate(names):
             slot = b + L.N_EVENT_FIXED + i
@@ -275,9 +273,9 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
     opts[L.O_EVENT_TOL] = sv.event_tol_s
     opts[L.O_EVENT_ROWS] = 1.0
     opts[L.O_METHOD] = {"auto": 0, "explicit": 1, "rosenbrock": 2}[sv.method]
-    am_axis, aa_axis, acoef = _aero(s, base)
+    mach_axis, alpha_axis, aero_coef = _aero(s, base)
     comp = Compiled(s, p, idx, names, enames, ev_int, deploy, release, _atmosphere(s, base), WIND_CODES[w.model],
-                    _wind_table(s, base), np.zeros((0, 4)), am_axis, aa_axis, acoef, opts, base)
+                    _wind_table(s, base), np.zeros((0, 4)), mach_axis, alpha_axis, aero_coef, opts, base)
     comp.gtab = comp.gust_table(None)
     return comp
 
@@ -325,7 +323,7 @@ def run_one(comp: Compiled, p: np.ndarray | None = None, trajectory: bool = True
         ev = np.empty((ne, L.N_EVREC))
         summ = np.empty(L.N_SUMMARY)
         n = fly(p, comp.n_chutes, comp.ev_int, comp.deploy, comp.release, comp.atm, comp.wmodel, comp.wtab, gt,
-                comp.am_axis, comp.aa_axis, comp.acoef, comp.opts, t_out, traj, ev, summ)
+                comp.mach_axis, comp.alpha_axis, comp.aero_coef, comp.opts, t_out, traj, ev, summ)
         horizon = comp.scenario.solver.max_time_s
         if trajectory and summ[L.S_LAST_TIME] > t_out[-1] and t_out[-1] < horizon:
             t_out = output_times(comp, horizon)
@@ -359,7 +357,7 @@ def run_batch(comp: Compiled, P: np.ndarray, gtabs: np.ndarray | None = None, t_
     opts = comp.opts.copy()
     opts[L.O_EVENT_ROWS] = 1.0 if event_rows else 0.0
     fly_batch(P, comp.n_chutes, comp.ev_int, comp.deploy, comp.release, comp.atm, comp.wmodel, comp.wtab,
-              np.ascontiguousarray(gtabs), comp.am_axis, comp.aa_axis, comp.acoef, opts, t_out, nrows, evrecs, summ, trajs)
+              np.ascontiguousarray(gtabs), comp.mach_axis, comp.alpha_axis, comp.aero_coef, opts, t_out, nrows, evrecs, summ, trajs)
     return summ, evrecs, trajs, nrows
 
 
