@@ -9,7 +9,8 @@ import yaml
 from conftest import reference_drop, run_cli, write_yaml
 
 TRAJ = ["time_s", "north_m", "east_m", "altitude_m", "v_north_mps", "v_east_mps", "v_up_mps", "airspeed_mps", "mach",
-        "qbar_pa", "alpha_deg", "pitch_deg", "yaw_deg", "roll_deg", "mass_kg", "force_n", "stage"]
+        "qbar_pa", "alpha_deg", "pitch_deg", "yaw_deg", "roll_deg", "mass_kg", "force_n", "accel_axial_mps2", "accel_mps2",
+        "stage"]
 
 
 def test_simulate_default_scenario_contract(tmp_path):
@@ -22,7 +23,7 @@ def test_simulate_default_scenario_contract(tmp_path):
     assert set(s["landing"]) >= {"time_s", "north_m", "east_m", "speed_mps"}
     assert [e["name"] for e in s["events"]] == ["guide_deploy", "test_eject", "separation", "main_deploy", "main_disreef"]
     for e in s["events"]:
-        assert set(e) >= {"name", "time_s", "altitude_m", "qbar_pa", "alpha_deg"}
+        assert set(e) >= {"name", "time_s", "altitude_m", "qbar_pa", "alpha_deg", "impulse_ns"}
     assert s["max_qbar_pa"] > 0 and s["peak_force_n"] > 0
     # the last trajectory row is the landing
     assert df["altitude_m"].iloc[-1] == pytest.approx(0.0, abs=1e-3)

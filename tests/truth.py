@@ -34,7 +34,7 @@ def pressure_at(z, dT):
 
 def truth_flight(*, mass=100.0, cds=20.0, z0=3000.0, v0_down=10.0, dT=0.0, wind=None, added_mass_k=0.0,
                  canopy_area=25.0, times=None, seed=0, noise=None, lag=None, bias=None, sample_dt=1.0):
-    """Measured-like record of a vertical release under an instantly open canopy.
+    """Measured-like record of a vertical release under a canopy that opens at once at release.
 
     Parameters
     ----------
@@ -74,7 +74,10 @@ def truth_flight(*, mass=100.0, cds=20.0, z0=3000.0, v0_down=10.0, dT=0.0, wind=
         return s[2]
 
     ground.terminal = True
-    s0 = [0.0, 0.0, z0, 0.0, 0.0, -v0_down, pressure_at(z0, dT)]
+    # the canopy opens at once at release: its added mass takes its momentum from the payload,
+    # m v0 = (m + ma) v0+ (the impulse balance of an instant opening, docs/model.md)
+    ma0 = added_mass_k * air(z0, pressure_at(z0, dT)) * vol
+    s0 = [0.0, 0.0, z0, 0.0, 0.0, -v0_down * mass / (mass + ma0), pressure_at(z0, dT)]
     fine = np.arange(0.0, 20000.0, 0.05)
     sol = solve_ivp(deriv, (0.0, fine[-1]), s0, events=ground, rtol=1e-10, atol=1e-8, dense_output=True, max_step=0.5)
     t_end = sol.t[-1]

@@ -29,6 +29,12 @@ from . import layout as L
 
 
 @njit(cache=True, error_model="numpy")
+def fill_end(pc, cs):
+    """End of the current power-law inflation (full inflation), s: the one expression of this break."""
+    return cs[L.CS_T0] + pc[L.C_FILL_TIME]
+
+
+@njit(cache=True, error_model="numpy")
 def opening(pc, cs, t):
     """Opening of one canopy at time ``t``.
 
@@ -55,8 +61,11 @@ def opening(pc, cs, t):
     f0 = cs[L.CS_FROM]
     f1 = cs[L.CS_TO]
     if pc[L.C_INFL_MODEL] == L.INFL_POWER and pc[L.C_FILL_TIME] > 0.0:
-        tau = (t - cs[L.CS_T0]) / pc[L.C_FILL_TIME]
-        if tau < 1.0:
+        # inflating on [t0, fill_end): the same expression decides the side here and in
+        # sequence.next_break, so a step ending on the break sees the left limit (t < fill_end)
+        # and the derivative just past it the full canopy
+        if t < fill_end(pc, cs):
+            tau = min((t - cs[L.CS_T0]) / pc[L.C_FILL_TIME], 1.0)
             if tau <= 0.0:
                 return f0, f0, 0.0
             n = pc[L.C_EXPONENT]

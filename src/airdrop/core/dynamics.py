@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
-from .aerodynamics import apparent_mass, drag_area, payload_aero, viscosity
+from .aerodynamics import apparent_mass, drag_area, opening, payload_aero, viscosity
 from .atmosphere import air
 from .wind import mean_wind, wind_ned
 
@@ -288,6 +288,13 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     dy[L.Y_P] = dp
     dy[L.Y_Q] = dq
     dy[L.Y_R] = dr
+    # specific force at C, what an accelerometer there reads: inertial acceleration dV/dt + Omega x V
+    # (flat non-rotating Earth) minus gravity, body axes
+    ax = du + (pitch_rate * w - yaw_rate * v) - g * rm[2, 0]
+    ay = dv + (yaw_rate * u - roll_rate * w) - g * rm[2, 1]
+    az = dw + (roll_rate * v - pitch_rate * u) - g * rm[2, 2]
+    aux[L.A_ACCEL_X] = ax
+    aux[L.A_ACCEL] = math.sqrt(ax * ax + ay * ay + az * az)
     # canopy pull on the payload: aerodynamic force minus the rate of the canopy's fluid momentum,
     # -(dP_i/dt + Omega x P_i) with P_i = (a11 c0, a33 c1 + a26 r, a33 c2 - a26 q)
     sx = 0.0
@@ -346,3 +353,93 @@ def energy_and_impulses(y, chutes, cs, rt, t, rho):
     te = 0.5 * (u * pimp[0] + v * pimp[1] + w * pimp[2] + roll_rate * limp[0] + pitch_rate * limp[1]
                 + yaw_rate * limp[2])
     return te, pimp, limp
+
+
+@njit(cache=True, error_model="numpy")
+def opening_impulse(t, y, par, chutes, cs, cs_before, rt, atm, wmodel, wtab, gtab):
+    """Apply the impulse of apparent mass added at once (instant deploy, instant reef change) to ``y``.
+
+    Over an instant the fluid that a canopy sets moving takes its momentum from the body: the
+    relative-air generalised momentum is continuous, (M + A+) nu_r+ = (M + A-) nu_r-, with M the
+    rigid mass matrix after the event and A the 6x6 apparent mass at C (docs/model.md). A- holds the
+    canopies that stay deployed, at their state before the event; a canopy that shrinks or is
+    released takes its own fluid momentum away (velocity continuous), so it enters both sides with
+    its state after the event (or not at all), as does mass that is jettisoned.
+
+    Parameters
+    ----------
+    t : float
+        Event time, s.
+    y : numpy.ndarray
+        State (``layout.Y_*``), updated in place (body velocity and rates).
+    cs, cs_before : numpy.ndarray
+        Runtime canopy states after and before the event's actions.
+    rt : numpy.ndarray
+        Mass properties after the event (``layout.RT_*``).
+
+    Returns
+    -------
+    float
+        Magnitude of the linear impulse on the body, m |V+ - V-|, N s (0 when nothing was added).
+    """
+    rho, _, _, _ = air(atm, -y[L.Y_DOWN], par[L.G_DENSITY_SCALE])
+    a_plus = np.zeros(L.N_AC)
+    a_minus = np.zeros(L.N_AC)
+    for c in range(chutes.shape[0]):
+        if cs[c, L.CS_DEPLOYED] == 0.0:
+            continue
+        am_after, _ = apparent_mass(chutes[c], cs[c], t, rho, 0.0)
+        transfer_to_cm(am_after, chutes[c, L.C_OFFSET], a_plus)
+        if cs_before[c, L.CS_DEPLOYED] == 0.0:
+            continue  # newly deployed: its fluid was at rest relative to the air
+        _, geo_before, _ = opening(chutes[c], cs_before[c], t)
+        _, geo_after, _ = opening(chutes[c], cs[c], t)
+        if geo_after < geo_before:
+            transfer_to_cm(am_after, chutes[c, L.C_OFFSET], a_minus)  # shrinks: sheds its fluid
+        else:
+            am_before, _ = apparent_mass(chutes[c], cs_before[c], t, rho, 0.0)
+            transfer_to_cm(am_before, chutes[c, L.C_OFFSET], a_minus)
+    same = True
+    for k in range(L.N_AC):
+        if a_plus[k] != a_minus[k]:
+            same = False
+    if same:
+        return 0.0
+    m, iyy, izz = rt[L.RT_MASS], rt[L.RT_IYY], rt[L.RT_IZZ]
+    rm = dcm(y[L.Y_Q0:L.Y_Q3 + 1] / math.sqrt(y[L.Y_Q0] ** 2 + y[L.Y_Q1] ** 2 + y[L.Y_Q2] ** 2 + y[L.Y_Q3] ** 2))
+    wn, we, wd = wind_ned(wmodel, par, wtab, gtab, -y[L.Y_DOWN], t)
+    wb = np.empty(3)
+    for i in range(3):
+        wb[i] = rm[0, i] * wn + rm[1, i] * we + rm[2, i] * wd
+    ur = y[L.Y_U] - wb[0]
+    vr = y[L.Y_V] - wb[1]
+    wr = y[L.Y_W] - wb[2]
+    q = y[L.Y_Q]
+    r = y[L.Y_R]
+    # u row
+    ur_new = (m + a_minus[L.AC_UU]) * ur / (m + a_plus[L.AC_UU])
+    # (v, r) and (w, q) blocks: [[m + A_vv, A_x], [A_x, I + A_rr]] x+ = [[...]-] x-
+    vr_new, r_new = _solve_block(m, izz, a_plus[L.AC_VV], a_plus[L.AC_VR], a_plus[L.AC_RR],
+                                 m, izz, a_minus[L.AC_VV], a_minus[L.AC_VR], a_minus[L.AC_RR], vr, r)
+    wr_new, q_new = _solve_block(m, iyy, a_plus[L.AC_VV], a_plus[L.AC_WQ], a_plus[L.AC_RR],
+                                 m, iyy, a_minus[L.AC_VV], a_minus[L.AC_WQ], a_minus[L.AC_RR], wr, q)
+    du = ur_new - ur
+    dv = vr_new - vr
+    dw = wr_new - wr
+    y[L.Y_U] += du
+    y[L.Y_V] += dv
+    y[L.Y_W] += dw
+    y[L.Y_Q] = q_new
+    y[L.Y_R] = r_new
+    return m * math.sqrt(du * du + dv * dv + dw * dw)
+
+
+@njit(cache=True, error_model="numpy")
+def _solve_block(m1, i1, a1, ax1, ar1, m0, i0, a0, ax0, ar0, x0, w0):
+    """Solve [[m1 + a1, ax1], [ax1, i1 + ar1]] (x, w) = [[m0 + a0, ax0], [ax0, i0 + ar0]] (x0, w0)."""
+    b0 = (m0 + a0) * x0 + ax0 * w0
+    b1 = ax0 * x0 + (i0 + ar0) * w0
+    k11 = m1 + a1
+    k22 = i1 + ar1
+    det = k11 * k22 - ax1 * ax1
+    return (k22 * b0 - ax1 * b1) / det, (k11 * b1 - ax1 * b0) / det

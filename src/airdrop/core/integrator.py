@@ -1,26 +1,28 @@
-"""Adaptive Dormand-Prince 5(4) integration of one staged flight, with located events.
+"""Adaptive integration of one staged flight, with located events: the flight loop.
 
-Method: the embedded Runge-Kutta pair of Dormand & Prince (J. Comput. Appl. Math. 6, 1980),
-local extrapolation, FSAL, error per component atol + rtol max(|y0|, |y1|) in the RMS norm, step
-factor 0.9 err^(-1/5) clipped to [0.2, 5] (Hairer, Norsett & Wanner, Solving ODEs I, sec. II.4).
-Between steps the solution is the cubic Hermite interpolant of (y0, f0, y1, f1).
+Method (``steppers``): Dormand-Prince 5(4) with its 4th-order dense output; step factor
+SAFETY err^(-1/5) clipped to [MIN_FACTOR, MAX_FACTOR] (Hairer, Norsett & Wanner, Solving ODEs I,
+sec. II.4).
 
 Stiffness: a canopy far behind a light payload damps the pitch and yaw rates on a time scale
 far shorter than the descent, which makes explicit steps stability-bound. Hairer's test for
-DOPRI5 (h |lambda| ~ h ||k7 - k6|| / ||y7 - y6|| > 3.25 in the error-weighted norm on 15 accepted steps not interrupted by 6 calm ones, Hairer &
-Wanner, Solving ODEs II, sec. IV.2) then switches to the L-stable two-stage Rosenbrock method
-ROS2 (Verwer, Spee, Blom & Hundsdorfer, SIAM J. Sci. Comput. 20, 1999; gamma = 1 + 1/sqrt 2,
-embedded first-order error estimate) with a finite-difference Jacobian, until the next
-discontinuity, where the explicit method resumes; it also resumes (for 100, 200, 400 ... steps, then the
-test runs again) when, 20 steps after the switch, the Rosenbrock step is not 2.3 times longer than the explicit ones, the break-even of
-16 against 7 function evaluations a step.
+DOPRI5 (h |lambda| > STIFF_H_LAMBDA in the error-weighted norm on STIFF_STEPS accepted steps not
+interrupted by CALM_STEPS calm ones, Hairer & Wanner, Solving ODEs II, sec. IV.2) then switches to
+the L-stable Rosenbrock method ROS2 until the next discontinuity, where the explicit method
+resumes; it also resumes (for a cooldown of 100, 200, 400 ... steps) when after ROS2_TRIAL_STEPS
+steps the Rosenbrock step is not ROS2_PAYOFF times the explicit one, the break-even of 16 against
+7 function evaluations a step.
 
 Events: known-time discontinuities (timers, end of inflation) are hit exactly by shortening the
-step; state events (altitude, pitot pressure, landing) are bracketed by a sign change over an
-accepted step, located by bisection on the interpolant to ``event_tol`` (default 1e-6 s, far
-inside the 1 ms requirement), and reached by a fresh step of exactly that length. The landing
-instant is located the same way on altitude - ground. The loop is bounded by ``max_steps`` and
-``max_time_s``, and stops on NaN or runaway rates with a status code (``layout.STATUS_*``).
+step, whose last stages see the left limit; the derivative is evaluated afresh just past the
+break. Events adding apparent mass at once apply the impulse balance (``dynamics.opening_impulse``).
+State events (altitude, pitot pressure, landing) are bracketed by a sign change between the step
+ends or at N_PROBE - 1 interior points of the dense output (so a double crossing inside a step is
+seen), located by one bisection on the dense output to ``event_tol`` (default 1e-6 s) and reached
+by a fresh step of exactly that length. The maxima of qbar and of the canopy pull are located on the
+dense output too. Output rows are right-continuous: a row at an event's time holds the state after
+it. The loop is bounded by ``max_steps`` and ``max_time_s``, and stops on NaN or runaway rates with
+a status code (``layout.STATUS_*``).
 """
 
 import math
@@ -30,40 +32,17 @@ from numba import njit
 
 from . import layout as L
 from .atmosphere import ATM_US76, us76_fill
-from .dynamics import dcm, euler_to_quat, quat_to_euler, rhs
+from .dynamics import dcm, euler_to_quat, opening_impulse, quat_to_euler
+from .locate import N_PROBE, ROOT_LANDING, ROOT_NONE, find_root, peaks_in_step, track_peaks
 from .sequence import (
     apply_actions,
     arm,
-    crossed,
     due_event,
     event_function,
     next_break,
     on_fired,
 )
-
-# Dormand-Prince coefficients
-C2, C3, C4, C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
-A21 = 1 / 5
-A31, A32 = 3 / 40, 9 / 40
-A41, A42, A43 = 44 / 45, -56 / 15, 32 / 9
-A51, A52, A53, A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
-A61, A62, A63, A64, A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
-B1, B3, B4, B5, B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
-E1 = 71 / 57600
-E3 = -71 / 16695
-E4 = 71 / 1920
-E5 = -17253 / 339200
-E6 = 22 / 525
-E7 = -1 / 40
-
-NY = L.N_STATE
-
-
-@njit(cache=True, error_model="numpy")
-def _f(t, y, dy, aux, M):
-    rhs(t, y, dy, aux, M[0], M[1], M[2], M[3], M[4], M[5], M[6], M[7], M[8], M[9], M[10])
-
-
+from .steppers import NY, dense, eval_rhs, trial_step
 
 # step-size control (Hairer, Norsett & Wanner I, sec. II.4; named as in scipy's integrate/_ivp/rk.py)
 SAFETY = 0.9  # factor on the optimal step
@@ -81,113 +60,6 @@ CALM_STEPS = 6  # calm steps that reset the stiff count
 ROS2_TRIAL_STEPS = 20  # Rosenbrock steps between pay-off checks
 ROS2_PAYOFF = 2.3  # Rosenbrock step / explicit step at which the switch pays (16 vs 7 evaluations)
 COOLDOWN_START = 50  # explicit steps after a switch back before the test may switch again (doubles)
-RHS_PER_DP5 = 7
-RHS_PER_ROS2 = 16
-# outcomes of the root search over one step
-ROOT_NONE = -2
-ROOT_LANDING = -1
-
-
-@njit(cache=True, error_model="numpy")
-def _f(t, y, dy, aux, model):
-    rhs(t, y, dy, aux, model[0], model[1], model[2], model[3], model[4], model[5], model[6], model[7], model[8],
-        model[9], model[10])
-
-
-@njit(cache=True, error_model="numpy")
-def _dp_step(t, y, h, k1, ynew, k7, aux, rtol, atol, model, ks):
-    """One Dormand-Prince step; ``k7`` = f(t+h, ynew) (FSAL).
-
-    Returns the RMS error norm and Hairer's stiffness indicator h |lambda| ~ h ||k7 - k6|| / ||y7 - y6||
-    (both in the error-weighted norm)."""
-    k2, k3, k4, k5, k6, yt = ks[0], ks[1], ks[2], ks[3], ks[4], ks[5]
-    for i in range(NY):
-        yt[i] = y[i] + h * A21 * k1[i]
-    _f(t + C2 * h, yt, k2, aux, model)
-    for i in range(NY):
-        yt[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i])
-    _f(t + C3 * h, yt, k3, aux, model)
-    for i in range(NY):
-        yt[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
-    _f(t + C4 * h, yt, k4, aux, model)
-    for i in range(NY):
-        yt[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
-    _f(t + C5 * h, yt, k5, aux, model)
-    for i in range(NY):
-        yt[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
-    _f(t + h, yt, k6, aux, model)
-    for i in range(NY):
-        ynew[i] = y[i] + h * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i])
-    _f(t + h, ynew, k7, aux, model)
-    s = 0.0
-    num = 0.0
-    den = 0.0
-    for i in range(NY):
-        e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
-        sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
-        s += (e / sc) ** 2
-        num += ((k7[i] - k6[i]) / sc) ** 2  # scaled like the error, so no component dominates by its units
-        den += ((ynew[i] - yt[i]) / sc) ** 2
-    stiffness = h * math.sqrt(num / den) if den > 0.0 else 0.0
-    return math.sqrt(s / NY), stiffness
-
-
-GAMMA_ROS2 = 1.0 + 1.0 / math.sqrt(2.0)
-
-
-@njit(cache=True, error_model="numpy")
-def _ros2_step(t, y, h, k1, ynew, k7, aux, rtol, atol, model, jac, ks):
-    """One ROS2 step (W = I - gamma h J, J by forward differences); returns the RMS error norm."""
-    ytmp = ks[0]
-    ftmp = ks[1]
-    for j in range(NY):
-        d = 1e-7 * max(abs(y[j]), 1e-2)
-        for i in range(NY):
-            ytmp[i] = y[i]
-        ytmp[j] += d
-        _f(t, ytmp, ftmp, aux, model)
-        for i in range(NY):
-            jac[i, j] = (ftmp[i] - k1[i]) / d
-    w = -GAMMA_ROS2 * h * jac
-    for i in range(NY):
-        w[i, i] += 1.0
-    s1 = np.linalg.solve(w, k1)
-    for i in range(NY):
-        ytmp[i] = y[i] + h * s1[i]
-    _f(t + h, ytmp, ftmp, aux, model)
-    for i in range(NY):
-        ftmp[i] -= 2.0 * s1[i]
-    s2 = np.linalg.solve(w, ftmp)
-    for i in range(NY):
-        ynew[i] = y[i] + h * (1.5 * s1[i] + 0.5 * s2[i])
-    _f(t + h, ynew, k7, aux, model)
-    s = 0.0
-    for i in range(NY):
-        e = 0.5 * h * (s1[i] + s2[i])
-        sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
-        s += (e / sc) ** 2
-    return math.sqrt(s / NY)
-
-
-@njit(cache=True, error_model="numpy")
-def _step(stiff, t, y, h, k1, ynew, k7, aux, rtol, atol, model, ks, jac):
-    """One trial step of the method in use: (error norm, stiffness indicator, rhs evaluations)."""
-    if stiff:
-        return _ros2_step(t, y, h, k1, ynew, k7, aux, rtol, atol, model, jac, ks), 0.0, RHS_PER_ROS2
-    err, stiffness = _dp_step(t, y, h, k1, ynew, k7, aux, rtol, atol, model, ks)
-    return err, stiffness, RHS_PER_DP5
-
-
-@njit(cache=True, error_model="numpy")
-def _hermite(y0, f0, y1, f1, h, th, out):
-    th2 = th * th
-    th3 = th2 * th
-    h00 = 2 * th3 - 3 * th2 + 1
-    h10 = th3 - 2 * th2 + th
-    h01 = -2 * th3 + 3 * th2
-    h11 = th3 - th2
-    for i in range(NY):
-        out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
 
 
 @njit(cache=True, error_model="numpy")
@@ -239,11 +111,13 @@ def _record(row, t, y, aux, mass, stage):
     row[L.T_ROLL] = math.degrees(roll)
     row[L.T_MASS] = mass
     row[L.T_FORCE] = aux[L.A_FORCE]
+    row[L.T_ACCEL_X] = aux[L.A_ACCEL_X]
+    row[L.T_ACCEL] = aux[L.A_ACCEL]
     row[L.T_STAGE] = stage
 
 
 @njit(cache=True, error_model="numpy")
-def _event_record(rec, t, y, aux, mass):
+def _event_record(rec, t, y, aux, mass, impulse):
     rec[L.R_FIRED] = 1.0
     rec[L.R_TIME] = t
     rec[L.R_NORTH] = y[L.Y_NORTH]
@@ -255,15 +129,18 @@ def _event_record(rec, t, y, aux, mass):
     rec[L.R_AIRSPEED] = aux[L.A_AIRSPEED]
     rec[L.R_MASS] = mass
     rec[L.R_FORCE] = aux[L.A_FORCE]
+    rec[L.R_IMPULSE] = impulse
 
 
 # ----------------------------------------------------------------------------- the flight's handlers
 
 @njit(cache=True, error_model="numpy")
-def _fire_due_events(t, y, k1, aux, model, ev_int, deploy, release, es, etol, evrec):
+def _fire_due_events(t, y, k1, aux, model, ev_int, deploy, release, es, etol, evrec, cs_before):
     """Fire every event due at ``t`` (timers, delays, switches already closed), in order.
 
-    Each event's actions change the model, so the derivative ``k1`` is evaluated afresh after it.
+    Each event's actions change the model: apparent mass added at once gives the body an impulse
+    (``dynamics.opening_impulse``), and the derivative ``k1`` and diagnostics ``aux`` are evaluated
+    afresh after it, so the event record holds the state just after the event.
     Returns (number of events fired, stage index after them or -1, rhs evaluations).
     """
     par, chutes, cs, rt = model[0], model[1], model[2], model[3]
@@ -274,9 +151,11 @@ def _fire_due_events(t, y, k1, aux, model, ev_int, deploy, release, es, etol, ev
         e = due_event(t, es, etol)
         if e < 0:
             break
+        cs_before[:, :] = cs
         apply_actions(e, t, par, chutes, cs, rt, deploy, release, n_chutes)
-        _f(t, y, k1, aux, model)
-        _event_record(evrec[e], t, y, aux, rt[L.RT_MASS])
+        impulse = opening_impulse(t, y, par, chutes, cs, cs_before, rt, model[4], model[5], model[6], model[7])
+        eval_rhs(t, y, k1, aux, model)
+        _event_record(evrec[e], t, y, aux, rt[L.RT_MASS], impulse)
         on_fired(e, t, y, aux, par, ev_int, es, n_chutes)
         stage = e + 1.0
         n_fired += 1
@@ -294,66 +173,8 @@ def _clip_step(t, h, h_max, t_break, t_max):
         hit_break = True
     if t + hh > t_max:
         hh = t_max - t
+        hit_break = False
     return hh, hit_break
-
-
-@njit(cache=True, error_model="numpy")
-def _bisect(t, hh, y, k1, ynew, k7, kind, direction, value, g0, with_rhs, etol, yi, dy_scratch, aux_scratch, model):
-    """Locate, to ``etol`` in time, where the event function (``sequence.event_function``) crosses
-    inside the accepted step [t, t + hh], on the step's interpolant. The one root finder of the
-    integrator: landing, altitude and pitot events all use it.
-
-    ``with_rhs`` evaluates the diagnostics at each trial point (needed by the pitot function).
-    Returns (fraction of the step at the bracket's far end, rhs evaluations)."""
-    th_lo = 0.0
-    th_hi = 1.0
-    n_rhs = 0
-    while (th_hi - th_lo) * hh > etol:
-        mid = 0.5 * (th_lo + th_hi)
-        _hermite(y, k1, ynew, k7, hh, mid, yi)
-        if with_rhs:
-            _f(t + mid * hh, yi, dy_scratch, aux_scratch, model)
-            n_rhs += 1
-        if crossed(direction, kind, g0, event_function(kind, value, yi, aux_scratch)):
-            th_hi = mid
-        else:
-            th_lo = mid
-    return th_hi, n_rhs
-
-
-@njit(cache=True, error_model="numpy")
-def _find_root(t, hh, y, k1, ynew, k7, aux, g_land_prev, ground, ev_int, es, etol, yi, dy_scratch, aux_scratch,
-               model):
-    """Earliest state event inside the accepted step: the landing or an armed altitude/pitot event.
-
-    Returns (root time, ROOT_NONE | ROOT_LANDING | event index, rhs evaluations)."""
-    par = model[0]
-    n_chutes = model[1].shape[0]
-    t_root = np.inf
-    root = ROOT_NONE
-    n_rhs = 0
-    g_land = -ynew[L.Y_DOWN] - ground
-    if g_land <= 0.0 and g_land_prev > 0.0:
-        th, n = _bisect(t, hh, y, k1, ynew, k7, L.K_ALTITUDE, -1, ground, g_land_prev, False, etol, yi,
-                        dy_scratch, aux_scratch, model)
-        t_root = t + th * hh
-        root = ROOT_LANDING
-    for e in range(ev_int.shape[0]):
-        kind = ev_int[e, L.EI_KIND]
-        if es[e, L.ES_FIRED] != 0.0 or es[e, L.ES_ARMED] == 0.0 or not (kind == L.K_ALTITUDE or kind == L.K_QBAR):
-            continue
-        value = par[L.event_base(e, n_chutes) + L.E_VALUE]
-        g0 = es[e, L.ES_GPREV]
-        direction = ev_int[e, L.EI_DIRECTION]
-        if crossed(direction, kind, g0, event_function(kind, value, ynew, aux)):
-            th, n = _bisect(t, hh, y, k1, ynew, k7, kind, direction, value, g0, True, etol, yi, dy_scratch,
-                            aux_scratch, model)
-            n_rhs += n
-            tr = t + th * hh
-            if tr < t_root:
-                t_root = tr
-                root = e
-    return t_root, root, n_rhs
 
 
 @njit(cache=True, error_model="numpy")
@@ -368,15 +189,21 @@ def _update_event_functions(y, aux, ev_int, es, model):
 
 
 @njit(cache=True, error_model="numpy")
-def _sample_outputs(t, hh, y, k1, ynew, k7, t_out, i_out, traj, n_rec, stage, yi, dy_scratch, aux_scratch, model):
-    """Write the trajectory rows for output times inside (t, t + hh] from the step's interpolant.
+def _sample_outputs(t, hh, stiff, y, k1, ks, k7, ynew, closed_end, t_out, i_out, traj, n_rec, stage, yi, dy_scratch,
+                    aux_scratch, model):
+    """Write the trajectory rows for output times in [t, t + hh) from the step's dense output.
+
+    Right-continuous: an output time on the step's end (an event, a break) is written by the next
+    step, after the event; ``closed_end`` (the last step: landing, time limit) includes the end.
     Returns (next output index, rows written so far, rhs evaluations)."""
     mass = model[3][L.RT_MASS]
     n_rhs = 0
-    while i_out < t_out.size and t_out[i_out] <= t + hh and n_rec < traj.shape[0]:
+    t_end = t + hh
+    while i_out < t_out.size and n_rec < traj.shape[0] and (t_out[i_out] < t_end or
+                                                             (closed_end and t_out[i_out] <= t_end)):
         th = (t_out[i_out] - t) / hh if hh > 0 else 1.0
-        _hermite(y, k1, ynew, k7, hh, th, yi)
-        _f(t_out[i_out], yi, dy_scratch, aux_scratch, model)
+        dense(stiff, y, k1, ks, k7, ynew, hh, th, yi)
+        eval_rhs(t_out[i_out], yi, dy_scratch, aux_scratch, model)
         n_rhs += 1
         _record(traj[n_rec], t_out[i_out], yi, aux_scratch, mass, stage)
         n_rec += 1
@@ -393,17 +220,6 @@ def _accept(y, k1, ynew, k7):
         k1[i] = k7[i]
     for i in range(L.Y_Q0, L.Y_Q3 + 1):
         y[i] /= qn
-
-
-@njit(cache=True, error_model="numpy")
-def _track_peaks(summary, t, aux):
-    """Running maxima of the dynamic pressure and the canopy pull, with their times."""
-    if aux[L.A_QBAR] > summary[L.S_MAX_QBAR]:
-        summary[L.S_MAX_QBAR] = aux[L.A_QBAR]
-        summary[L.S_T_MAX_QBAR] = t
-    if aux[L.A_FORCE] > summary[L.S_PEAK_FORCE]:
-        summary[L.S_PEAK_FORCE] = aux[L.A_FORCE]
-        summary[L.S_T_PEAK_FORCE] = t
 
 
 @njit(cache=True, error_model="numpy")
@@ -503,7 +319,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     traj : numpy.ndarray
         Output (len(t_out) + n_events + 2, N_TRAJ) trajectory rows.
     evrec : numpy.ndarray
-        Output (n_events, N_EVREC) state at each event.
+        Output (n_events, N_EVREC) state just after each event.
     summary : numpy.ndarray
         Output (N_SUMMARY) landing, extremes, solver counters and status.
 
@@ -525,6 +341,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     chutes = par[c0:c0 + n_chutes * L.N_CHUTE].copy().reshape((n_chutes, L.N_CHUTE))
     cs = np.zeros((n_chutes, L.N_CS))
     cs[:, L.CS_TSEP] = np.nan
+    cs_before = cs.copy()
     rt = np.array([par[L.G_MASS], par[L.G_IXX], par[L.G_IYY], par[L.G_IZZ]])
     atm = atm.copy()
     if atm[0] == ATM_US76:
@@ -539,16 +356,19 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
 
     y = initial_state(par)
     t = 0.0
-    aux = np.zeros(L.N_AUX)
+    aux = np.zeros(L.N_AUX)  # diagnostics at (t, y)
+    aux_new = np.zeros(L.N_AUX)  # diagnostics at the end of the trial step
     k1 = np.zeros(NY)
     k7 = np.zeros(NY)
     ynew = np.zeros(NY)
-    yi = np.zeros(NY)  # interpolated state
+    yi = np.zeros(NY)  # a state on the dense output
     dy_scratch = np.zeros(NY)
     aux_scratch = np.zeros(L.N_AUX)
+    probes = np.zeros((N_PROBE - 1, NY))
+    probe_aux = np.zeros((N_PROBE - 1, L.N_AUX))
     ks = np.zeros((6, NY))
     jac = np.zeros((NY, NY))
-    _f(t, y, k1, aux, model)
+    eval_rhs(t, y, k1, aux, model)
     for e in range(n_ev):
         if ev_int[e, L.EI_ARMED_BY] < 0:
             arm(e, t, y, aux, par, ev_int, es, n_chutes)
@@ -571,10 +391,12 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     g_land_prev = -y[L.Y_DOWN] - ground
 
     while True:
-        n_fired, new_stage, n = _fire_due_events(t, y, k1, aux, model, ev_int, deploy, release, es, etol, evrec)
+        n_fired, new_stage, n = _fire_due_events(t, y, k1, aux, model, ev_int, deploy, release, es, etol, evrec,
+                                                 cs_before)
         n_rhs += n
         if n_fired > 0:
             stage = new_stage
+            track_peaks(summary, t, aux)
             if event_rows and n_rec < traj.shape[0]:
                 _record(traj[n_rec], t, y, aux, rt[L.RT_MASS], stage)
                 n_rec += 1
@@ -591,11 +413,15 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
         if hh < TINY_STEP * (1.0 + t):
             if hit_break:
                 t = tb
+                eval_rhs(t, y, k1, aux, model)  # the derivative just past the break
+                n_rhs += 1
                 continue
             status = L.STATUS_STEP_UNDERFLOW
             break
+        # a step ending on a break samples its left limit there
+        t_end = np.nextafter(tb, -np.inf) if hit_break else t + hh
         stiff = sw[L.SW_STIFF] != 0.0
-        err, stiffness, n = _step(stiff, t, y, hh, k1, ynew, k7, aux, rtol, atol, model, ks, jac)
+        err, stiffness, n = trial_step(stiff, t, y, hh, t_end, k1, ynew, k7, aux_new, rtol, atol, model, ks, jac)
         n_rhs += n
         if not (err <= 1.0):
             rejected += 1
@@ -605,28 +431,32 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
                 break
             continue
         # accepted: a state event inside the step shortens it to the earliest root
-        t_root, root, n = _find_root(t, hh, y, k1, ynew, k7, aux, g_land_prev, ground, ev_int, es, etol, yi,
-                                     dy_scratch, aux_scratch, model)
+        t_root, root, n = find_root(t, hh, stiff, y, k1, ks, k7, ynew, aux_new, g_land_prev, ground, ev_int, es,
+                                     etol, probes, probe_aux, yi, dy_scratch, aux_scratch, model)
         n_rhs += n
         if root != ROOT_NONE:
             hr = t_root - t
             if hr > TINY_STEP:
-                _, _, n = _step(stiff, t, y, hr, k1, ynew, k7, aux, rtol, atol, model, ks, jac)
-                n_rhs += n
+                _, _, n = trial_step(stiff, t, y, hr, t + hr, k1, ynew, k7, aux_new, rtol, atol, model, ks, jac)
             else:
                 ynew[:] = y
-                k7[:] = k1
-                _f(t, ynew, k7, aux, model)
+                eval_rhs(t, ynew, k7, aux_new, model)
+                n = 1
+            n_rhs += n
             hh = hr
             hit_break = False
-        i_out, n_rec, n = _sample_outputs(t, hh, y, k1, ynew, k7, t_out, i_out, traj, n_rec, stage, yi, dy_scratch,
-                                          aux_scratch, model)
+        t_next = t + hh if not hit_break else tb
+        closed_end = root == ROOT_LANDING or t_next >= t_max
+        i_out, n_rec, n = _sample_outputs(t, hh, stiff, y, k1, ks, k7, ynew, closed_end, t_out, i_out, traj, n_rec,
+                                          stage, yi, dy_scratch, aux_scratch, model)
         n_rhs += n
+        n_rhs += peaks_in_step(t, hh, stiff, y, k1, ks, k7, ynew, aux, aux_new, yi, dy_scratch, aux_scratch, model,
+                                summary)
         t_prev = t
-        t = t + hh if not hit_break else tb
+        t = t_next
         _accept(y, k1, ynew, k7)
+        aux[:] = aux_new
         steps += 1
-        _track_peaks(summary, t, aux)
         status = _health(y, opts)
         if status >= 0:
             break
@@ -636,8 +466,8 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
         if method == 0:
             h = _update_stiffness(sw, hh, h, stiffness)
         if hit_break:
-            # a known discontinuity (end of inflation, a timer): the derivative on the far side
-            _f(t, y, k1, aux, model)
+            # a known discontinuity (end of inflation, a timer): the derivative just past it
+            eval_rhs(t, y, k1, aux, model)
             n_rhs += 1
         if (hit_break or root >= 0) and method == 0:
             # transients follow a discontinuity: the explicit method again

@@ -171,7 +171,9 @@ A_AIRSPEED = 2  # m/s
 A_ALPHA = 3  # total angle of attack, deg
 A_PITOT = 4  # nose pitot dynamic pressure, Pa
 A_FORCE = 5  # canopy pull on the payload, N
-N_AUX = 6
+A_ACCEL_X = 6  # specific force at C along body x (what an axial accelerometer reads), m/s2
+A_ACCEL = 7  # magnitude of the specific force at C, m/s2
+N_AUX = 8
 
 # --- apparent mass of one canopy about its own centre (aerodynamics.apparent_mass) -------------
 ALPHA11 = 0  # kg
@@ -191,7 +193,7 @@ N_AC = 5
 # --- per-event record written by the kernel -------------------------------------------------
 EVREC_NAMES = (
     "fired", "time_s", "north_m", "east_m", "altitude_m", "qbar_pa", "pitot_qbar_pa",
-    "alpha_deg", "airspeed_mps", "mass_kg", "force_n",
+    "alpha_deg", "airspeed_mps", "mass_kg", "force_n", "impulse_ns",
 )
 N_EVREC = len(EVREC_NAMES)
 R_FIRED = EVREC_NAMES.index("fired")
@@ -205,6 +207,7 @@ R_ALPHA = EVREC_NAMES.index("alpha_deg")
 R_AIRSPEED = EVREC_NAMES.index("airspeed_mps")
 R_MASS = EVREC_NAMES.index("mass_kg")
 R_FORCE = EVREC_NAMES.index("force_n")
+R_IMPULSE = EVREC_NAMES.index("impulse_ns")  # |m dV| of an opening impulse (apparent mass added at once), N s
 
 # --- summary vector -----------------------------------------------------------------------------
 S_STATUS = 0
@@ -245,7 +248,7 @@ STATUS_TEXT = {
 TRAJ_COLUMNS = (
     "time_s", "north_m", "east_m", "altitude_m", "v_north_mps", "v_east_mps", "v_up_mps",
     "airspeed_mps", "mach", "qbar_pa", "alpha_deg", "pitch_deg", "yaw_deg", "roll_deg",
-    "mass_kg", "force_n", "stage",
+    "mass_kg", "force_n", "accel_axial_mps2", "accel_mps2", "stage",
 )
 N_TRAJ = len(TRAJ_COLUMNS)
 T_TIME = TRAJ_COLUMNS.index("time_s")
@@ -264,6 +267,10 @@ T_YAW = TRAJ_COLUMNS.index("yaw_deg")
 T_ROLL = TRAJ_COLUMNS.index("roll_deg")
 T_MASS = TRAJ_COLUMNS.index("mass_kg")
 T_FORCE = TRAJ_COLUMNS.index("force_n")
+# specific force at the centre of mass (accelerometer reading: inertial acceleration minus gravity):
+# along body x (+ toward the nose; a canopy pulling from behind reads negative) and its magnitude
+T_ACCEL_X = TRAJ_COLUMNS.index("accel_axial_mps2")
+T_ACCEL = TRAJ_COLUMNS.index("accel_mps2")
 T_STAGE = TRAJ_COLUMNS.index("stage")
 
 # --- solver options vector --------------------------------------------------------------------

@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
-from .aerodynamics import opening
+from .aerodynamics import fill_end, opening
 
 
 @njit(cache=True, error_model="numpy")
@@ -110,7 +110,7 @@ def next_break(t, es, chutes, cs):
             tb = ts
     for c in range(chutes.shape[0]):
         if cs[c, L.CS_DEPLOYED] != 0.0 and chutes[c, L.C_INFL_MODEL] == L.INFL_POWER:
-            te = cs[c, L.CS_T0] + chutes[c, L.C_FILL_TIME]
+            te = fill_end(chutes[c], cs[c])
             if te > t and te < tb:
                 tb = te
     return tb

@@ -1,0 +1,200 @@
+"""Roots and maxima between step ends, found on the accepted step's dense output.
+
+- State events (landing, altitude, pitot pressure): each event function is tested at the step ends
+  and at N_PROBE - 1 interior points, so a double crossing inside one step is not skipped unless
+  both crossings fall within one sub-interval (a quarter step); the first sub-interval with a
+  sign change is bisected to the event tolerance (one bisection routine for every root).
+- Extremes: the running maxima of qbar and of the canopy pull take the step's end, and, in steps
+  where an end value comes within PEAK_WATCH of the running peak, the midpoint and (where the
+  three values show an interior maximum) a golden-section search to PEAK_TOL of the step.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from . import layout as L
+from .sequence import crossed, event_function
+from .steppers import dense, eval_rhs
+
+# events and extremes between step ends
+N_PROBE = 4  # a state trigger is tested at the step ends and at N_PROBE - 1 interior points
+PEAK_WATCH = 0.5  # a step is searched for an interior maximum when an end value is this close to the peak
+PEAK_TOL = 1e-4  # width of the final bracket of a maximum, in step fractions
+INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0  # golden-section ratio
+# outcomes of the root search over one step
+ROOT_NONE = -2
+ROOT_LANDING = -1
+
+
+@njit(cache=True, error_model="numpy")
+def _bisect(t, hh, stiff, y, k1, ks, k7, ynew, th_lo, th_hi, kind, direction, value, g_lo, etol, yi, dy_scratch,
+            aux_scratch, model):
+    """Locate, to ``etol`` in time, where the event function (``sequence.event_function``) crosses
+    inside [th_lo, th_hi] of the accepted step, on its dense output; ``g_lo`` is its value at
+    ``th_lo``. The one root finder of the integrator: landing, altitude and pitot events use it.
+    Returns (fraction of the step at the bracket's far end, rhs evaluations)."""
+    with_rhs = kind == L.K_QBAR  # the pitot reading needs the diagnostics
+    n_rhs = 0
+    while (th_hi - th_lo) * hh > etol:
+        mid = 0.5 * (th_lo + th_hi)
+        dense(stiff, y, k1, ks, k7, ynew, hh, mid, yi)
+        if with_rhs:
+            eval_rhs(t + mid * hh, yi, dy_scratch, aux_scratch, model)
+            n_rhs += 1
+        if crossed(direction, kind, g_lo, event_function(kind, value, yi, aux_scratch)):
+            th_hi = mid
+        else:
+            th_lo = mid
+    return th_hi, n_rhs
+
+
+@njit(cache=True, error_model="numpy")
+def _first_crossing(kind, direction, value, g_start, g_end, probes, probe_aux):
+    """First of the N_PROBE sub-intervals of the step where the event function crosses, and its
+    value at that sub-interval's start; (-1, nan) when it does not cross."""
+    g_prev = g_start
+    for k in range(N_PROBE):
+        g_k = g_end if k == N_PROBE - 1 else event_function(kind, value, probes[k], probe_aux[k])
+        if crossed(direction, kind, g_prev, g_k):
+            return k, g_prev
+        g_prev = g_k
+    return -1, np.nan
+
+
+@njit(cache=True, error_model="numpy")
+def find_root(t, hh, stiff, y, k1, ks, k7, ynew, aux, g_land_prev, ground, ev_int, es, etol, probes, probe_aux,
+               yi, dy_scratch, aux_scratch, model):
+    """Earliest state event inside the accepted step: the landing or an armed altitude/pitot event.
+
+    Each event function is tested at the step ends and at the N_PROBE - 1 interior points of the dense
+    output (with the diagnostics there when a pitot trigger is armed), then bisected in the first
+    sub-interval where it crosses. Returns (root time, ROOT_NONE | ROOT_LANDING | event index, rhs
+    evaluations)."""
+    par = model[0]
+    n_chutes = model[1].shape[0]
+    n_rhs = 0
+    pitot_armed = False
+    for e in range(ev_int.shape[0]):
+        if es[e, L.ES_ARMED] != 0.0 and es[e, L.ES_FIRED] == 0.0 and ev_int[e, L.EI_KIND] == L.K_QBAR:
+            pitot_armed = True
+    for k in range(N_PROBE - 1):
+        th = (k + 1.0) / N_PROBE
+        dense(stiff, y, k1, ks, k7, ynew, hh, th, probes[k])
+        if pitot_armed:
+            eval_rhs(t + th * hh, probes[k], dy_scratch, probe_aux[k], model)
+            n_rhs += 1
+    t_root = np.inf
+    root = ROOT_NONE
+    k, g_lo = _first_crossing(L.K_ALTITUDE, -1, ground, g_land_prev, -ynew[L.Y_DOWN] - ground, probes, probe_aux)
+    if k >= 0:
+        th, n = _bisect(t, hh, stiff, y, k1, ks, k7, ynew, k / N_PROBE, (k + 1.0) / N_PROBE, L.K_ALTITUDE, -1,
+                        ground, g_lo, etol, yi, dy_scratch, aux_scratch, model)
+        t_root = t + th * hh
+        root = ROOT_LANDING
+    for e in range(ev_int.shape[0]):
+        kind = ev_int[e, L.EI_KIND]
+        if es[e, L.ES_FIRED] != 0.0 or es[e, L.ES_ARMED] == 0.0 or not (kind == L.K_ALTITUDE or kind == L.K_QBAR):
+            continue
+        value = par[L.event_base(e, n_chutes) + L.E_VALUE]
+        direction = ev_int[e, L.EI_DIRECTION]
+        k, g_lo = _first_crossing(kind, direction, value, es[e, L.ES_GPREV], event_function(kind, value, ynew, aux),
+                                  probes, probe_aux)
+        if k >= 0:
+            th, n = _bisect(t, hh, stiff, y, k1, ks, k7, ynew, k / N_PROBE, (k + 1.0) / N_PROBE, kind, direction,
+                            value, g_lo, etol, yi, dy_scratch, aux_scratch, model)
+            n_rhs += n
+            tr = t + th * hh
+            if tr < t_root:
+                t_root = tr
+                root = e
+    return t_root, root, n_rhs
+
+
+@njit(cache=True, error_model="numpy")
+def track_peaks(summary, t, aux):
+    """Running maxima of the dynamic pressure and the canopy pull, with their times."""
+    if aux[L.A_QBAR] > summary[L.S_MAX_QBAR]:
+        summary[L.S_MAX_QBAR] = aux[L.A_QBAR]
+        summary[L.S_T_MAX_QBAR] = t
+    if aux[L.A_FORCE] > summary[L.S_PEAK_FORCE]:
+        summary[L.S_PEAK_FORCE] = aux[L.A_FORCE]
+        summary[L.S_T_PEAK_FORCE] = t
+
+
+@njit(cache=True, error_model="numpy")
+def _golden_max(t, hh, stiff, y, k1, ks, k7, ynew, slot, yi, dy_scratch, aux_scratch, model, summary):
+    """Golden-section search for the maximum of ``aux[slot]`` along the step's dense output (unimodal
+    on [0, 1] by the caller's test), offering each evaluation to the running maxima.
+    Returns the rhs evaluations."""
+    a = 0.0
+    b = 1.0
+    c = b - INV_PHI * (b - a)
+    d = a + INV_PHI * (b - a)
+    dense(stiff, y, k1, ks, k7, ynew, hh, c, yi)
+    eval_rhs(t + c * hh, yi, dy_scratch, aux_scratch, model)
+    track_peaks(summary, t + c * hh, aux_scratch)
+    fc = aux_scratch[slot]
+    dense(stiff, y, k1, ks, k7, ynew, hh, d, yi)
+    eval_rhs(t + d * hh, yi, dy_scratch, aux_scratch, model)
+    track_peaks(summary, t + d * hh, aux_scratch)
+    fd = aux_scratch[slot]
+    n = 2
+    while b - a > PEAK_TOL:
+        if fc > fd:
+            b = d
+            d = c
+            fd = fc
+            c = b - INV_PHI * (b - a)
+            x = c
+        else:
+            a = c
+            c = d
+            fc = fd
+            d = a + INV_PHI * (b - a)
+            x = d
+        dense(stiff, y, k1, ks, k7, ynew, hh, x, yi)
+        eval_rhs(t + x * hh, yi, dy_scratch, aux_scratch, model)
+        track_peaks(summary, t + x * hh, aux_scratch)
+        n += 1
+        if x == c:
+            fc = aux_scratch[slot]
+        else:
+            fd = aux_scratch[slot]
+    return n
+
+
+@njit(cache=True, error_model="numpy")
+def _interior_max(f0, fm, f1):
+    """True when the parabola through (0, f0), (1/2, fm), (1, f1) is concave with its vertex inside."""
+    gam = 2.0 * (f0 - 2.0 * fm + f1)
+    if not gam < 0.0:
+        return False
+    beta = f1 - f0 - gam
+    th = -beta / (2.0 * gam)
+    return 0.0 < th < 1.0
+
+
+@njit(cache=True, error_model="numpy")
+def peaks_in_step(t, hh, stiff, y, k1, ks, k7, ynew, aux0, aux1, yi, dy_scratch, aux_scratch, model, summary):
+    """Running maxima of qbar and canopy pull over the accepted step [t, t + hh], found on its dense
+    output: the step's end, and, when an end value is within PEAK_WATCH of the running peak, the
+    midpoint and a golden-section search where the three values show an interior maximum.
+    Returns the rhs evaluations."""
+    track_peaks(summary, t + hh, aux1)
+    watch_q = max(aux0[L.A_QBAR], aux1[L.A_QBAR]) >= PEAK_WATCH * summary[L.S_MAX_QBAR]
+    watch_f = max(aux0[L.A_FORCE], aux1[L.A_FORCE]) >= PEAK_WATCH * summary[L.S_PEAK_FORCE]
+    if not (watch_q or watch_f) or hh <= 0.0:
+        return 0
+    dense(stiff, y, k1, ks, k7, ynew, hh, 0.5, yi)
+    eval_rhs(t + 0.5 * hh, yi, dy_scratch, aux_scratch, model)
+    track_peaks(summary, t + 0.5 * hh, aux_scratch)
+    qm = aux_scratch[L.A_QBAR]
+    fm = aux_scratch[L.A_FORCE]
+    n = 1
+    if watch_q and _interior_max(aux0[L.A_QBAR], qm, aux1[L.A_QBAR]):
+        n += _golden_max(t, hh, stiff, y, k1, ks, k7, ynew, L.A_QBAR, yi, dy_scratch, aux_scratch, model, summary)
+    if watch_f and _interior_max(aux0[L.A_FORCE], fm, aux1[L.A_FORCE]):
+        n += _golden_max(t, hh, stiff, y, k1, ks, k7, ynew, L.A_FORCE, yi, dy_scratch, aux_scratch, model, summary)
+    return n
