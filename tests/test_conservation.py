@@ -6,19 +6,20 @@ about the canopy centre; Lamb, Hydrodynamics, 1932, arts. 124-126) and the rigid
 H: nu_r -> nu_c = (V_r + Omega x r_c, Omega), r_c = (-l, 0, 0). The release state is built from the
 scenario's angles with the test's own rotation matrices. The kernel is only flown.
 
-Checks and the mutations of `src/airdrop/core` that each one was seen to catch (each mutation
-applied alone, the test file run, the mutation reverted):
+Checks and the mutations of `src/airdrop/core` that each one catches: each mutation was applied
+alone to a copy of the tree and this file run; the checks named below are the ones that failed.
 
 - ``test_energy_and_impulses_are_constant`` (a tumbling free body, T, |P|, P.L and the inertial
-  impulses over 100 s, after the instant deploy's impulse at t = 0 computed here):
-  canopy offset sign flipped in ``dynamics.transfer_to_cm`` (caught at offset 5 m),
-  alpha26 sign flipped there (caught with alpha26 = 35 kg m), and a missing or wrong opening
-  impulse (the invariants of the impulse-balanced initial state are not those of the flight).
-- ``test_code_invariants_match_the_independent_ones``: the same two transfer mutations, directly.
+  impulses over 100 s, after the instant deploy's impulse at t = 0 computed here): canopy offset
+  sign flipped in ``dynamics.transfer_to_cm`` (both cases), alpha26 sign flipped there (the
+  alpha26 = 35 kg m case), the opening impulse left out (both cases).
+- ``test_code_invariants_match_the_independent_ones``: the offset flip (all three cases) and the
+  alpha26 flip (the two alpha26 = 35 kg m cases), directly on ``energy_and_impulses``.
 - ``test_axial_momentum_is_constant_while_the_apparent_mass_ramps`` ((m + A(t)) u = m u0 with no
   force while a power-law inflation grows A11 as s^1.5): dA/dt sign flipped in ``dynamics.rhs``,
   and the dA/dt term dropped.
-- ``test_instant_deploy_conserves_the_axial_momentum``: the impulse balance (M + A+) v+ = M v-.
+- ``test_instant_deploy_conserves_the_axial_momentum`` and
+  ``test_instant_disreef_balances_and_a_release_keeps_the_velocity``: the opening impulse left out.
 - ``test_constant_wind_leaves_the_relative_motion_unchanged`` (a tumbling canopy-payload body in a
   constant wind against the same body in still air, same air-relative release): the wind-rate
   term -Omega x w_b of d(w_b)/dt dropped from ``dynamics.rhs``.

@@ -90,8 +90,8 @@ def gravity(par, alt_m):
 
 
 @njit(cache=True, error_model="numpy")
-def transfer_to_cm(alpha, l_cp, acc):
-    """Add one canopy's apparent mass, moved from its centre to the system centre of mass, to ``acc``.
+def transfer_to_cm(alpha, l_cp):
+    """One canopy's apparent mass moved from its centre to the system centre of mass.
 
     The canopy sits on the body axis at r = (-l_cp, 0, 0); its coefficients ``alpha``
     (``layout.ALPHA*``) are about its own centre. With v_i = V_r + Omega x r the kinetic energy
@@ -106,18 +106,28 @@ def transfer_to_cm(alpha, l_cp, acc):
         (alpha11 kg, alpha33 kg, alpha66 kg m2, alpha26 kg m) about the canopy centre, or their rates.
     l_cp : float
         Distance from the centre of mass back to the canopy centre along -x, m.
-    acc : numpy.ndarray
-        (N_AC) accumulated entries at C (``layout.AC_*``), updated in place.
+
+    Returns
+    -------
+    tuple of float
+        (A_uu, A_vv, A_vr, A_wq, A_rr) at C, in the order of ``layout.AC_*``.
     """
     a11 = alpha[L.ALPHA11]
     a33 = alpha[L.ALPHA33]
     a66 = alpha[L.ALPHA66]
     a26 = alpha[L.ALPHA26]
-    acc[L.AC_UU] += a11
-    acc[L.AC_VV] += a33
-    acc[L.AC_VR] += a26 - a33 * l_cp
-    acc[L.AC_WQ] += a33 * l_cp - a26
-    acc[L.AC_RR] += a66 + a33 * l_cp * l_cp - 2.0 * a26 * l_cp
+    return a11, a33, a26 - a33 * l_cp, a33 * l_cp - a26, a66 + a33 * l_cp * l_cp - 2.0 * a26 * l_cp
+
+
+@njit(cache=True, error_model="numpy")
+def add_transfer(alpha, l_cp, acc):
+    """Add :func:`transfer_to_cm` of one canopy to the accumulated entries ``acc`` (``layout.AC_*``)."""
+    t_uu, t_vv, t_vr, t_wq, t_rr = transfer_to_cm(alpha, l_cp)
+    acc[L.AC_UU] += t_uu
+    acc[L.AC_VV] += t_vv
+    acc[L.AC_VR] += t_vr
+    acc[L.AC_WQ] += t_wq
+    acc[L.AC_RR] += t_rr
 
 
 @njit(cache=True, error_model="numpy")
@@ -215,11 +225,10 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     mz = ma[2]
     # canopies: drag at the canopy centre and apparent mass (A and dA/dt at C)
     nc = chutes.shape[0]
-    ac = np.zeros(L.N_AC)
-    dac = np.zeros(L.N_AC)
+    a_uu = a_vv = a_vr = a_wq = a_rr = 0.0
+    d_uu = d_vv = d_vr = d_wq = d_rr = 0.0
     cf = np.zeros((nc, 3))  # canopy aerodynamic force, body axes
-    cam = np.zeros((nc, 2 * L.N_ALPHA))  # alpha (about the canopy centre) and d(alpha)/dt
-    deployed = np.zeros(nc, dtype=np.bool_)
+    cam = np.zeros((nc, 2 * L.N_ALPHA + 1))  # alpha (about the canopy centre), d(alpha)/dt, deployed flag
     for i in range(nc):
         if cs[i, L.CS_DEPLOYED] == 0.0:
             continue
@@ -241,13 +250,22 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
         my += l_cp * cf[i, 2]
         mz -= l_cp * cf[i, 1]
         am, dam = apparent_mass(pc, cs[i], t, rho, drho_dh * hdot)
-        transfer_to_cm(am, l_cp, ac)
-        transfer_to_cm(dam, l_cp, dac)
-        cam[i, :L.N_ALPHA] = am
-        cam[i, L.N_ALPHA:] = dam
-        deployed[i] = True
-    a_uu, a_vv, a_vr, a_wq, a_rr = ac[L.AC_UU], ac[L.AC_VV], ac[L.AC_VR], ac[L.AC_WQ], ac[L.AC_RR]
-    d_uu, d_vv, d_vr, d_wq, d_rr = dac[L.AC_UU], dac[L.AC_VV], dac[L.AC_VR], dac[L.AC_WQ], dac[L.AC_RR]
+        t_uu, t_vv, t_vr, t_wq, t_rr = transfer_to_cm(am, l_cp)
+        a_uu += t_uu
+        a_vv += t_vv
+        a_vr += t_vr
+        a_wq += t_wq
+        a_rr += t_rr
+        t_uu, t_vv, t_vr, t_wq, t_rr = transfer_to_cm(dam, l_cp)
+        d_uu += t_uu
+        d_vv += t_vv
+        d_vr += t_vr
+        d_wq += t_wq
+        d_rr += t_rr
+        for k in range(L.N_ALPHA):
+            cam[i, k] = am[k]
+            cam[i, L.N_ALPHA + k] = dam[k]
+        cam[i, 2 * L.N_ALPHA] = 1.0
     # momenta: rigid (m V, I Omega) and fluid (A nu_r)
     pa0 = a_uu * va[0]
     pa1 = a_vv * va[1] + a_vr * yaw_rate
@@ -301,7 +319,7 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     sy = 0.0
     sz = 0.0
     for i in range(nc):
-        if not deployed[i]:
+        if cam[i, 2 * L.N_ALPHA] == 0.0:
             continue
         a11 = cam[i, L.ALPHA11]
         a33 = cam[i, L.ALPHA33]
@@ -335,7 +353,7 @@ def added_mass_at_cm(chutes, cs, t, rho):
     ac = np.zeros(L.N_AC)
     for i in range(chutes.shape[0]):
         am, _ = apparent_mass(chutes[i], cs[i], t, rho, 0.0)
-        transfer_to_cm(am, chutes[i, L.C_OFFSET], ac)
+        add_transfer(am, chutes[i, L.C_OFFSET], ac)
     return ac
 
 
@@ -389,16 +407,16 @@ def opening_impulse(t, y, par, chutes, cs, cs_before, rt, atm, wmodel, wtab, gta
         if cs[c, L.CS_DEPLOYED] == 0.0:
             continue
         am_after, _ = apparent_mass(chutes[c], cs[c], t, rho, 0.0)
-        transfer_to_cm(am_after, chutes[c, L.C_OFFSET], a_plus)
+        add_transfer(am_after, chutes[c, L.C_OFFSET], a_plus)
         if cs_before[c, L.CS_DEPLOYED] == 0.0:
             continue  # newly deployed: its fluid was at rest relative to the air
         _, geo_before, _ = opening(chutes[c], cs_before[c], t)
         _, geo_after, _ = opening(chutes[c], cs[c], t)
         if geo_after < geo_before:
-            transfer_to_cm(am_after, chutes[c, L.C_OFFSET], a_minus)  # shrinks: sheds its fluid
+            add_transfer(am_after, chutes[c, L.C_OFFSET], a_minus)  # shrinks: sheds its fluid
         else:
             am_before, _ = apparent_mass(chutes[c], cs_before[c], t, rho, 0.0)
-            transfer_to_cm(am_before, chutes[c, L.C_OFFSET], a_minus)
+            add_transfer(am_before, chutes[c, L.C_OFFSET], a_minus)
     same = True
     for k in range(L.N_AC):
         if a_plus[k] != a_minus[k]:

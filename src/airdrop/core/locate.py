@@ -1,9 +1,11 @@
 """Roots and maxima between step ends, found on the accepted step's dense output.
 
-- State events (landing, altitude, pitot pressure): each event function is tested at the step ends
-  and at N_PROBE - 1 interior points, so a double crossing inside one step is not skipped unless
-  both crossings fall within one sub-interval (a quarter step); the first sub-interval with a
-  sign change is bisected to the event tolerance (one bisection routine for every root).
+- State events (landing, altitude, pitot pressure): while an altitude or pitot trigger is armed,
+  or the step comes within twice its height change of the ground, each event function is tested
+  at the step ends and at N_PROBE - 1 interior points, so a double crossing inside one step is not
+  skipped unless both crossings fall within one sub-interval (a quarter step); otherwise the ends
+  decide. The first sub-interval with a sign change is bisected to the event tolerance (one
+  bisection routine for every root).
 - Extremes: the running maxima of qbar and of the canopy pull take the step's end, and, in steps
   where an end value comes within PEAK_WATCH of the running peak, the midpoint and (where the
   three values show an interior maximum) a golden-section search to PEAK_TOL of the step.
@@ -51,9 +53,12 @@ def _bisect(t, hh, stiff, y, k1, ks, k7, ynew, th_lo, th_hi, kind, direction, va
 
 
 @njit(cache=True, error_model="numpy")
-def _first_crossing(kind, direction, value, g_start, g_end, probes, probe_aux):
+def _first_crossing(kind, direction, value, g_start, g_end, probed, probes, probe_aux):
     """First of the N_PROBE sub-intervals of the step where the event function crosses, and its
-    value at that sub-interval's start; (-1, nan) when it does not cross."""
+    value at that sub-interval's start; (-1, nan) when it does not cross. Without ``probed``
+    interior points only the step's ends are compared (sub-interval index -2 means the whole step)."""
+    if not probed:
+        return (-2, g_start) if crossed(direction, kind, g_start, g_end) else (-1, np.nan)
     g_prev = g_start
     for k in range(N_PROBE):
         g_k = g_end if k == N_PROBE - 1 else event_function(kind, value, probes[k], probe_aux[k])
@@ -61,6 +66,14 @@ def _first_crossing(kind, direction, value, g_start, g_end, probes, probe_aux):
             return k, g_prev
         g_prev = g_k
     return -1, np.nan
+
+
+@njit(cache=True, error_model="numpy")
+def _bracket(k):
+    """Step fractions of sub-interval ``k`` (-2: the whole step)."""
+    if k < 0:
+        return 0.0, 1.0
+    return k / N_PROBE, (k + 1.0) / N_PROBE
 
 
 @njit(cache=True, error_model="numpy")
@@ -76,21 +89,31 @@ def find_root(t, hh, stiff, y, k1, ks, k7, ynew, aux, g_land_prev, ground, ev_in
     n_chutes = model[1].shape[0]
     n_rhs = 0
     pitot_armed = False
+    trigger_armed = False
     for e in range(ev_int.shape[0]):
-        if es[e, L.ES_ARMED] != 0.0 and es[e, L.ES_FIRED] == 0.0 and ev_int[e, L.EI_KIND] == L.K_QBAR:
-            pitot_armed = True
-    for k in range(N_PROBE - 1):
-        th = (k + 1.0) / N_PROBE
-        dense(stiff, y, k1, ks, k7, ynew, hh, th, probes[k])
-        if pitot_armed:
-            eval_rhs(t + th * hh, probes[k], dy_scratch, probe_aux[k], model)
-            n_rhs += 1
+        kind = ev_int[e, L.EI_KIND]
+        if es[e, L.ES_ARMED] != 0.0 and es[e, L.ES_FIRED] == 0.0 and (kind == L.K_ALTITUDE or kind == L.K_QBAR):
+            trigger_armed = True
+            if kind == L.K_QBAR:
+                pitot_armed = True
+    # the ground is probed only when the step could reach it (within twice its height change)
+    g_land = -ynew[L.Y_DOWN] - ground
+    near_ground = min(g_land_prev, g_land) <= 2.0 * abs(g_land - g_land_prev)
+    probed = trigger_armed or near_ground
+    if probed:
+        for k in range(N_PROBE - 1):
+            th = (k + 1.0) / N_PROBE
+            dense(stiff, y, k1, ks, k7, ynew, hh, th, probes[k])
+            if pitot_armed:
+                eval_rhs(t + th * hh, probes[k], dy_scratch, probe_aux[k], model)
+                n_rhs += 1
     t_root = np.inf
     root = ROOT_NONE
-    k, g_lo = _first_crossing(L.K_ALTITUDE, -1, ground, g_land_prev, -ynew[L.Y_DOWN] - ground, probes, probe_aux)
-    if k >= 0:
-        th, n = _bisect(t, hh, stiff, y, k1, ks, k7, ynew, k / N_PROBE, (k + 1.0) / N_PROBE, L.K_ALTITUDE, -1,
-                        ground, g_lo, etol, yi, dy_scratch, aux_scratch, model)
+    k, g_lo = _first_crossing(L.K_ALTITUDE, -1, ground, g_land_prev, g_land, probed, probes, probe_aux)
+    if k != -1:
+        th_lo, th_hi = _bracket(k)
+        th, n = _bisect(t, hh, stiff, y, k1, ks, k7, ynew, th_lo, th_hi, L.K_ALTITUDE, -1, ground, g_lo, etol, yi,
+                        dy_scratch, aux_scratch, model)
         t_root = t + th * hh
         root = ROOT_LANDING
     for e in range(ev_int.shape[0]):
@@ -100,10 +123,11 @@ def find_root(t, hh, stiff, y, k1, ks, k7, ynew, aux, g_land_prev, ground, ev_in
         value = par[L.event_base(e, n_chutes) + L.E_VALUE]
         direction = ev_int[e, L.EI_DIRECTION]
         k, g_lo = _first_crossing(kind, direction, value, es[e, L.ES_GPREV], event_function(kind, value, ynew, aux),
-                                  probes, probe_aux)
-        if k >= 0:
-            th, n = _bisect(t, hh, stiff, y, k1, ks, k7, ynew, k / N_PROBE, (k + 1.0) / N_PROBE, kind, direction,
-                            value, g_lo, etol, yi, dy_scratch, aux_scratch, model)
+                                  probed, probes, probe_aux)
+        if k != -1:
+            th_lo, th_hi = _bracket(k)
+            th, n = _bisect(t, hh, stiff, y, k1, ks, k7, ynew, th_lo, th_hi, kind, direction, value, g_lo, etol, yi,
+                            dy_scratch, aux_scratch, model)
             n_rhs += n
             tr = t + th * hh
             if tr < t_root:
