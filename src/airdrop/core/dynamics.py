@@ -22,6 +22,8 @@ with P = m V + P_a, P_a = A nu_r (linear rows), L = I Omega + L_a, and d(nu_w)/d
 wind seen in body axes, -Omega x w_b + R^T dW/dh dh/dt. With no force, no moment, still air and
 constant A this conserves T, |P|, P.L and the inertial impulses exactly (tests/test_conservation.py).
 The matrix keeps three decoupled blocks (u | p | v,r | w,q), solved in closed form.
+At an event that adds apparent mass at once (an instant deploy or disreef), `opening_impulse`
+applies the impulse balance (M + A+) nu_r+ = (M + A-) nu_r- instead of a continuous velocity.
 """
 
 import math
