@@ -37,9 +37,9 @@ from ..output.io import (
     with_parquet_metadata,
     write_json,
 )
-from ..scenario import scenario_dict
 from ..scenario.compile import Compiled, compile_scenario, run_batch, run_one
 from ..scenario.loaded import resolve
+from ..scenario.provenance import scenario_hash
 from .dispersion import DispersionPlan, gust_seeds, parse_dispersions
 from .execution import BACKENDS, ProgressBar, execute, local_workers, require_dask
 from .sampling import Sampler
@@ -55,7 +55,7 @@ EVENT_FIELDS = {"time_s": L.R_TIME, "altitude_m": L.R_ALT, "qbar_pa": L.R_QBAR, 
 STATUS_KERNEL_ERROR = -1  # the kernel raised instead of returning a status
 ROW_GROUP = 16384  # rows per row group of samples.parquet
 GUST_BATCH_BYTES = 64e6  # cap on the gust tables of one compiled call (turbulent scenarios)
-# Cao & Wei (2020), 1000 Monte Carlo runs (the paper's dispersion results)
+# Cao & Wei (2020), 1000 Monte Carlo runs (the paper, sec. 3.1.2, Figures 9-14)
 PAPER = {"cep_m": 779.05, "north_cep_m": 794.55, "north_mean_m": 300.0, "north_std_m": 1084.0,
          "east_cep_m": 115.29, "east_mean_m": 3.0, "east_std_m": 153.0, "miss_mean_m": 892.50,
          "miss_std_m": 641.20, "miss_max_m": 2000.0, "aoa_share_below_20deg": 0.90}
@@ -220,16 +220,6 @@ def default_chunk_size(n: int, jobs: int) -> int:
 
 
 # ----------------------------------------------------------------------------- setup helpers
-def scenario_hash(comp: Compiled) -> str:
-    """SHA-256 of the scenario (after overrides) and its compiled tables and code version."""
-    h = hashlib.sha256(json.dumps(scenario_dict(comp.scenario), sort_keys=True).encode())
-    for arr in (comp.p, comp.ev_int, comp.deploy, comp.release, comp.atm, comp.wtab, comp.am_axis, comp.aa_axis,
-                comp.acoef, comp.opts):
-        h.update(np.ascontiguousarray(arr).tobytes())
-    h.update(__version__.encode())
-    return h.hexdigest()
-
-
 def code_hash() -> str:
     """SHA-256 of the simulation code (the compiled core, the model layer and the sampler): a resumed
     run must fly its remaining chunks with the code that flew the finished ones."""

@@ -17,8 +17,8 @@ def scenario_hash(comp: Compiled) -> str:
     from .. import __version__
 
     h = hashlib.sha256(json.dumps(scenario_dict(comp.scenario), sort_keys=True).encode())
-    for arr in (comp.p, comp.ev_int, comp.deploy, comp.release, comp.atm, comp.wtab, comp.am_axis, comp.aa_axis,
-                comp.acoef, comp.opts):
+    for arr in (comp.p, comp.ev_int, comp.deploy, comp.release, comp.atm, comp.wtab, comp.mach_axis, comp.alpha_axis,
+                comp.aero_coef, comp.opts):
         h.update(np.ascontiguousarray(arr).tobytes())
     h.update(__version__.encode())
     return h.hexdigest()
