@@ -154,6 +154,21 @@ def apparent_mass(pc, cs, t, rho, drho_dt):
 
 
 @njit(cache=True, error_model="numpy")
+def enclosed_volume(pc, cs, t):
+    """Air volume enclosed by one canopy at ``t``, m3, for the Froude-Krylov force: ``enclosed_volume_m3``
+    (NaN: the hemispherical cup of the projected radius, 2/3 pi R_p^3, the canopy apparent-mass model's
+    V_h), growing as s^1.5 with the geometric opening s like the apparent mass."""
+    _, s, _ = opening(pc, cs, t)
+    if s <= 0.0:
+        return 0.0
+    vol = pc[L.C_VOLUME]
+    if math.isnan(vol):
+        rp = pc[L.C_PROJ_RATIO] * math.sqrt(pc[L.C_AREA] / math.pi)
+        vol = 2.0 / 3.0 * math.pi * rp ** 3
+    return vol * s ** 1.5
+
+
+@njit(cache=True, error_model="numpy")
 def _locate(xs, x):
     """Interval index and weight of ``x`` on the increasing axis ``xs`` (clamped at the ends)."""
     n = xs.size

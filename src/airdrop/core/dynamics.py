@@ -30,9 +30,10 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
-from .aerodynamics import apparent_mass, drag_area, payload_aero, viscosity
+from .aerodynamics import apparent_mass, drag_area, enclosed_volume, payload_aero, viscosity
 from .atmosphere import air
-from .wind import mean_wind, wind_ned
+from .pitot import pitot_reading
+from .wind import gust_and_rate, mean_wind, mean_wind_gradient
 
 R_EARTH_M = 6371008.8  # mean Earth radius (IUGG) for the inverse-square gravity law
 
@@ -174,23 +175,14 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     dy[L.Y_Q2] = 0.5 * (q[0] * pitch_rate - q[1] * yaw_rate + q[3] * roll_rate)
     dy[L.Y_Q3] = 0.5 * (q[0] * yaw_rate + q[1] * pitch_rate - q[2] * roll_rate)
     hdot = -vd
-    # wind in body axes and its rate
-    wn, we, wd = wind_ned(wmodel, par, wtab, gtab, alt, t)
-    wb0 = rm[0, 0] * wn + rm[1, 0] * we + rm[2, 0] * wd
-    wb1 = rm[0, 1] * wn + rm[1, 1] * we + rm[2, 1] * wd
-    wb2 = rm[0, 2] * wn + rm[1, 2] * we + rm[2, 2] * wd
-    mn0, me0 = mean_wind(wmodel, par, wtab, alt)
-    mn1, me1 = mean_wind(wmodel, par, wtab, alt + 1.0)
-    dwn = (mn1 - mn0) * hdot
-    dwe = (me1 - me0) * hdot
-    # d(w_b)/dt = -Omega x w_b + R^T dW/dt
-    dwb0 = -(pitch_rate * wb2 - yaw_rate * wb1) + rm[0, 0] * dwn + rm[1, 0] * dwe
-    dwb1 = -(yaw_rate * wb0 - roll_rate * wb2) + rm[0, 1] * dwn + rm[1, 1] * dwe
-    dwb2 = -(roll_rate * wb1 - pitch_rate * wb0) + rm[0, 2] * dwn + rm[1, 2] * dwe
+    # wind at C (payload aerodynamics, airspeed, pitot); gusts are uniform over the body
+    gst = gust_and_rate(gtab, t, par[L.G_TURB_SCALE])
+    mn, me = mean_wind(wmodel, par, wtab, alt)
+    wn, we, wd = mn + gst[0], me + gst[1], gst[2]
     va = np.empty(3)
-    va[0] = u - wb0
-    va[1] = v - wb1
-    va[2] = w - wb2
+    va[0] = u - (rm[0, 0] * wn + rm[1, 0] * we + rm[2, 0] * wd)
+    va[1] = v - (rm[0, 1] * wn + rm[1, 1] * we + rm[2, 1] * wd)
+    va[2] = w - (rm[0, 2] * wn + rm[1, 2] * we + rm[2, 2] * wd)
     speed = math.sqrt(va[0] ** 2 + va[1] ** 2 + va[2] ** 2)
     qbar = 0.5 * rho * speed * speed
     mach = speed / a_snd
@@ -198,8 +190,9 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     aux[L.A_MACH] = mach
     aux[L.A_AIRSPEED] = speed
     aux[L.A_ALPHA] = math.degrees(math.atan2(math.sqrt(va[1] ** 2 + va[2] ** 2), va[0]))
-    ua = max(va[0], 0.0)
-    aux[L.A_PITOT] = 0.5 * rho * ua * ua
+    # a 4-slot rt (older callers) has no centre-of-mass shift
+    cm_shift = rt[L.RT_CM_X] if rt.shape[0] > L.RT_CM_X else 0.0
+    aux[L.A_PITOT] = pitot_reading(par, va, roll_rate, pitch_rate, yaw_rate, rho, cm_shift)
     # external forces: gravity and payload aerodynamics
     g = gravity(par, alt)
     fx = m * g * rm[2, 0]
@@ -213,11 +206,22 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     mx = ma[0]
     my = ma[1]
     mz = ma[2]
-    # canopies: drag at the canopy centre and apparent mass (A and dA/dt at C)
+    # rigid-body parts of the right-hand sides: F - Omega x (m V), M - Omega x (I Omega)
+    r0 = fx - m * (pitch_rate * w - yaw_rate * v)
+    r1 = fy - m * (yaw_rate * u - roll_rate * w)
+    r2 = fz - m * (roll_rate * v - pitch_rate * u)
+    r3 = mx - (izz - iyy) * pitch_rate * yaw_rate
+    r4 = my - (ixx - izz) * yaw_rate * roll_rate
+    r5 = mz - (iyy - ixx) * roll_rate * pitch_rate
+    # canopies, each in the air at its own place: drag (and the optional Froude-Krylov force) at the
+    # canopy centre, apparent mass transferred to C with its fluid momentum and wind rate
     nc = chutes.shape[0]
     ac = np.zeros(L.N_AC)
-    dac = np.zeros(L.N_AC)
+    aci = np.zeros(L.N_AC)
+    daci = np.zeros(L.N_AC)
     cf = np.zeros((nc, 3))  # canopy aerodynamic force, body axes
+    cva = np.zeros((nc, 3))  # air-relative velocity of C in the air at the canopy, body axes
+    cdw = np.zeros((nc, 3))  # rate of that air's velocity, body axes, following the canopy
     cam = np.zeros((nc, 2 * L.N_ALPHA))  # alpha (about the canopy centre) and d(alpha)/dt
     deployed = np.zeros(nc, dtype=np.bool_)
     for i in range(nc):
@@ -225,9 +229,32 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
             continue
         pc = chutes[i]
         l_cp = pc[L.C_OFFSET]
-        c0 = va[0]
-        c1 = va[1] - l_cp * yaw_rate
-        c2 = va[2] + l_cp * pitch_rate
+        # the canopy point r_i = (-l, 0, 0): its altitude and climb rate
+        alt_i = alt + l_cp * rm[2, 0]
+        hdot_i = -(rm[2, 0] * u + rm[2, 1] * (v - l_cp * yaw_rate) + rm[2, 2] * (w + l_cp * pitch_rate))
+        mni, mei, gni, gei = mean_wind_gradient(wmodel, par, wtab, alt_i)
+        wni = mni + gst[0]
+        wei = mei + gst[1]
+        # dW/dt following the canopy: mean-wind gradient times its climb rate plus the gust rate
+        dwn = gni * hdot_i + gst[3]
+        dwe = gei * hdot_i + gst[4]
+        dwd = gst[5]
+        wb0 = rm[0, 0] * wni + rm[1, 0] * wei + rm[2, 0] * wd
+        wb1 = rm[0, 1] * wni + rm[1, 1] * wei + rm[2, 1] * wd
+        wb2 = rm[0, 2] * wni + rm[1, 2] * wei + rm[2, 2] * wd
+        # d(w_b)/dt = -Omega x w_b + R^T dW/dt
+        cdw[i, 0] = -(pitch_rate * wb2 - yaw_rate * wb1) + rm[0, 0] * dwn + rm[1, 0] * dwe + rm[2, 0] * dwd
+        cdw[i, 1] = -(yaw_rate * wb0 - roll_rate * wb2) + rm[0, 1] * dwn + rm[1, 1] * dwe + rm[2, 1] * dwd
+        cdw[i, 2] = -(roll_rate * wb1 - pitch_rate * wb0) + rm[0, 2] * dwn + rm[1, 2] * dwe + rm[2, 2] * dwd
+        vr0 = u - wb0
+        vr1 = v - wb1
+        vr2 = w - wb2
+        cva[i, 0] = vr0
+        cva[i, 1] = vr1
+        cva[i, 2] = vr2
+        c0 = vr0
+        c1 = vr1 - l_cp * yaw_rate
+        c2 = vr2 + l_cp * pitch_rate
         ci = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
         d0 = 2.0 * math.sqrt(pc[L.C_AREA] / math.pi)
         cds = drag_area(pc, cs[i], t, 0.5 * rho * ci * ci, ci / a_snd, rho * ci * d0 / mu)
@@ -235,40 +262,50 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
         cf[i, 0] = k * c0
         cf[i, 1] = k * c1
         cf[i, 2] = k * c2
-        fx += cf[i, 0]
-        fy += cf[i, 1]
-        fz += cf[i, 2]
-        my += l_cp * cf[i, 2]
-        mz -= l_cp * cf[i, 1]
+        if pc[L.C_FK] != 0.0:
+            # Froude-Krylov: the pressure gradient that accelerates the air, rho V DW/Dt, with the
+            # air's own acceleration DW/Dt = dW/dt|gust + w_up dW/dh (Auton, Hunt & Prud'homme,
+            # J. Fluid Mech. 197, 1988); the enclosed air's weight cancels its static buoyancy
+            kf = rho * enclosed_volume(pc, cs[i], t)
+            an = gst[3] - gst[2] * gni
+            ae = gst[4] - gst[2] * gei
+            ad = gst[5]
+            cf[i, 0] += kf * (rm[0, 0] * an + rm[1, 0] * ae + rm[2, 0] * ad)
+            cf[i, 1] += kf * (rm[0, 1] * an + rm[1, 1] * ae + rm[2, 1] * ad)
+            cf[i, 2] += kf * (rm[0, 2] * an + rm[1, 2] * ae + rm[2, 2] * ad)
+        r0 += cf[i, 0]
+        r1 += cf[i, 1]
+        r2 += cf[i, 2]
+        r4 += l_cp * cf[i, 2]
+        r5 -= l_cp * cf[i, 1]
         am, dam = apparent_mass(pc, cs[i], t, rho, drho_dh * hdot)
-        transfer_to_cm(am, l_cp, ac)
-        transfer_to_cm(dam, l_cp, dac)
+        aci[:] = 0.0
+        daci[:] = 0.0
+        transfer_to_cm(am, l_cp, aci)
+        transfer_to_cm(dam, l_cp, daci)
+        for j in range(L.N_AC):
+            ac[j] += aci[j]
+        a_uu, a_vv, a_vr, a_wq, a_rr = aci[L.AC_UU], aci[L.AC_VV], aci[L.AC_VR], aci[L.AC_WQ], aci[L.AC_RR]
+        d_uu, d_vv, d_vr, d_wq, d_rr = daci[L.AC_UU], daci[L.AC_VV], daci[L.AC_VR], daci[L.AC_WQ], daci[L.AC_RR]
+        # this canopy's fluid momenta A_i nu_r,i at C, nu_r,i = (V - w_b,i, Omega)
+        pa0 = a_uu * vr0
+        pa1 = a_vv * vr1 + a_vr * yaw_rate
+        pa2 = a_vv * vr2 + a_wq * pitch_rate
+        la1 = a_wq * vr2 + a_rr * pitch_rate
+        la2 = a_vr * vr1 + a_rr * yaw_rate
+        # -Omega x P_a - dA/dt nu_r + A d(nu_w)/dt;  -Omega x L_a - V_r x P_a - ... (la0 = 0)
+        r0 += -(pitch_rate * pa2 - yaw_rate * pa1) - d_uu * vr0 + a_uu * cdw[i, 0]
+        r1 += -(yaw_rate * pa0 - roll_rate * pa2) - (d_vv * vr1 + d_vr * yaw_rate) + a_vv * cdw[i, 1]
+        r2 += -(roll_rate * pa1 - pitch_rate * pa0) - (d_vv * vr2 + d_wq * pitch_rate) + a_vv * cdw[i, 2]
+        r3 += -(pitch_rate * la2 - yaw_rate * la1) - (vr1 * pa2 - vr2 * pa1)
+        r4 += (roll_rate * la2 - (vr2 * pa0 - vr0 * pa2)
+               - (d_wq * vr2 + d_rr * pitch_rate) + a_wq * cdw[i, 2])
+        r5 += (-roll_rate * la1 - (vr0 * pa1 - vr1 * pa0)
+               - (d_vr * vr1 + d_rr * yaw_rate) + a_vr * cdw[i, 1])
         cam[i, :L.N_ALPHA] = am
         cam[i, L.N_ALPHA:] = dam
         deployed[i] = True
     a_uu, a_vv, a_vr, a_wq, a_rr = ac[L.AC_UU], ac[L.AC_VV], ac[L.AC_VR], ac[L.AC_WQ], ac[L.AC_RR]
-    d_uu, d_vv, d_vr, d_wq, d_rr = dac[L.AC_UU], dac[L.AC_VV], dac[L.AC_VR], dac[L.AC_WQ], dac[L.AC_RR]
-    # momenta: rigid (m V, I Omega) and fluid (A nu_r)
-    pa0 = a_uu * va[0]
-    pa1 = a_vv * va[1] + a_vr * yaw_rate
-    pa2 = a_vv * va[2] + a_wq * pitch_rate
-    la1 = a_wq * va[2] + a_rr * pitch_rate
-    la2 = a_vr * va[1] + a_rr * yaw_rate
-    pt0 = m * u + pa0
-    pt1 = m * v + pa1
-    pt2 = m * w + pa2
-    lt0 = ixx * roll_rate
-    lt1 = iyy * pitch_rate + la1
-    lt2 = izz * yaw_rate + la2
-    # right-hand sides
-    r0 = fx - (pitch_rate * pt2 - yaw_rate * pt1) - d_uu * va[0] + a_uu * dwb0
-    r1 = fy - (yaw_rate * pt0 - roll_rate * pt2) - (d_vv * va[1] + d_vr * yaw_rate) + a_vv * dwb1
-    r2 = fz - (roll_rate * pt1 - pitch_rate * pt0) - (d_vv * va[2] + d_wq * pitch_rate) + a_vv * dwb2
-    r3 = mx - (pitch_rate * lt2 - yaw_rate * lt1) - (va[1] * pa2 - va[2] * pa1)
-    r4 = (my - (yaw_rate * lt0 - roll_rate * lt2) - (va[2] * pa0 - va[0] * pa2)
-          - (d_wq * va[2] + d_rr * pitch_rate) + a_wq * dwb2)
-    r5 = (mz - (roll_rate * lt1 - pitch_rate * lt0) - (va[0] * pa1 - va[1] * pa0)
-          - (d_vr * va[1] + d_rr * yaw_rate) + a_vr * dwb1)
     du = r0 / (m + a_uu)
     dp = r3 / ixx
     # (v, r) block
@@ -303,12 +340,12 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
         da33 = cam[i, L.N_ALPHA + L.ALPHA33]
         da26 = cam[i, L.N_ALPHA + L.ALPHA26]
         l_cp = chutes[i, L.C_OFFSET]
-        c0 = va[0]
-        c1 = va[1] - l_cp * yaw_rate
-        c2 = va[2] + l_cp * pitch_rate
-        e0 = du - dwb0
-        e1 = dv - dwb1 - l_cp * dr
-        e2 = dw - dwb2 + l_cp * dq
+        c0 = cva[i, 0]
+        c1 = cva[i, 1] - l_cp * yaw_rate
+        c2 = cva[i, 2] + l_cp * pitch_rate
+        e0 = du - cdw[i, 0]
+        e1 = dv - cdw[i, 1] - l_cp * dr
+        e2 = dw - cdw[i, 2] + l_cp * dq
         p0 = a11 * c0
         p1 = a33 * c1 + a26 * yaw_rate
         p2 = a33 * c2 - a26 * pitch_rate

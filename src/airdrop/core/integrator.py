@@ -39,6 +39,7 @@ from .sequence import (
     event_function,
     next_break,
     on_fired,
+    shift_centre_of_mass,
 )
 
 # Dormand-Prince coefficients
@@ -275,6 +276,7 @@ def _fire_due_events(t, y, k1, aux, model, ev_int, deploy, release, es, etol, ev
         if e < 0:
             break
         apply_actions(e, t, par, chutes, cs, rt, deploy, release, n_chutes)
+        shift_centre_of_mass(e, y, par, chutes, rt, n_chutes)
         _f(t, y, k1, aux, model)
         _event_record(evrec[e], t, y, aux, rt[L.RT_MASS])
         on_fired(e, t, y, aux, par, ev_int, es, n_chutes)
@@ -525,7 +527,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     chutes = par[c0:c0 + n_chutes * L.N_CHUTE].copy().reshape((n_chutes, L.N_CHUTE))
     cs = np.zeros((n_chutes, L.N_CS))
     cs[:, L.CS_TSEP] = np.nan
-    rt = np.array([par[L.G_MASS], par[L.G_IXX], par[L.G_IYY], par[L.G_IZZ]])
+    rt = np.array([par[L.G_MASS], par[L.G_IXX], par[L.G_IYY], par[L.G_IZZ], 0.0])
     atm = atm.copy()
     if atm[0] == ATM_US76:
         us76_fill(atm, par[L.G_TEMP_OFFSET])

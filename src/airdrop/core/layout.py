@@ -72,7 +72,22 @@ G_WIND_NODES = 31  # number of nodes in use
 G_WIND_NODE_ALT = 32  # N_WIND_NODES altitudes, m (increasing)
 G_WIND_NODE_EAST = G_WIND_NODE_ALT + N_WIND_NODES  # east wind at each node, m/s
 G_WIND_NODE_NORTH = G_WIND_NODE_EAST + N_WIND_NODES  # north wind at each node, m/s
-N_GLOBAL = G_WIND_NODE_NORTH + N_WIND_NODES
+# pitot probe (vehicle.pitot): position on the body and recovery law (dynamics.pitot_reading)
+G_PITOT_X = G_WIND_NODE_NORTH + N_WIND_NODES  # probe position from the release centre of mass, body axes, m
+G_PITOT_Y = G_PITOT_X + 1
+G_PITOT_Z = G_PITOT_X + 2
+G_PITOT_LAW = G_PITOT_X + 3  # PITOT_COS2 | PITOT_FLAT_COS2 | PITOT_TABLE
+G_PITOT_ALPHA0 = G_PITOT_X + 4  # flat_then_cos2: angle up to which the probe reads full pressure, deg
+N_PITOT_NODES = 12  # recovery table: up to this many (alpha_deg, recovery) nodes
+G_PITOT_NODES = G_PITOT_X + 5  # number of table nodes in use
+G_PITOT_NODE_ALPHA = G_PITOT_NODES + 1  # N_PITOT_NODES angles of attack at the probe, deg (increasing)
+G_PITOT_NODE_REC = G_PITOT_NODE_ALPHA + N_PITOT_NODES  # reading / dynamic pressure at each node, -
+N_GLOBAL = G_PITOT_NODE_REC + N_PITOT_NODES
+
+# pitot recovery laws stored in G_PITOT_LAW
+PITOT_COS2 = 0
+PITOT_FLAT_COS2 = 1
+PITOT_TABLE = 2
 
 # --- parachute block ----------------------------------------------------------------------
 C_CD = 0  # drag coefficient on the nominal area, -
@@ -96,7 +111,9 @@ C_PROJ_RATIO = 17  # projected / nominal diameter, -
 C_CD_QSLOPE = 18  # drag-law extension: relative change of cd per kPa of dynamic pressure, 1/kPa
 C_CD_MACH2 = 19  # drag-law extension: cd *= 1 + k M^2, -
 C_CD_RE = 20  # drag-law extension: cd *= 1 + k ln(Re / 1e5), Re on the nominal diameter, -
-N_CHUTE = 21
+C_FK = 21  # 1: Froude-Krylov force rho V_enclosed DW/Dt on the canopy, 0: off
+C_VOLUME = 22  # enclosed volume of the open canopy, m3 (NaN: the hemisphere of the projected radius)
+N_CHUTE = 23
 
 # model codes stored in the parachute block
 INFL_INSTANT = 0  # C_INFL_MODEL
@@ -109,7 +126,13 @@ AM_FIXED = 2
 E_VALUE = 0  # trigger value: time s, altitude m, or pitot dynamic pressure Pa
 E_DELAY = 1  # delay after the referenced event, s
 E_JETTISON = 2  # mass dropped when the event fires, kg
-N_EVENT_FIXED = 3  # followed by one reef ratio per parachute (NaN: no change)
+# separation mass properties of the remaining body (NaN: not given, jettison_kg scales the inertia)
+E_SEP_MASS = 3  # kg
+E_SEP_IXX = 4  # kg m2, about the remaining body's centre of mass
+E_SEP_IYY = 5
+E_SEP_IZZ = 6
+E_SEP_DX = 7  # shift of the centre of mass along body x (toward the nose), m
+N_EVENT_FIXED = 8  # followed by one reef ratio per parachute (NaN: no change)
 
 
 @njit(cache=True)
@@ -162,7 +185,8 @@ RT_MASS = 0  # kg
 RT_IXX = 1  # kg m2, about the centre of mass
 RT_IYY = 2
 RT_IZZ = 3
-N_RT = 4
+RT_CM_X = 4  # centre-of-mass shift along body x since release (separations), m
+N_RT = 5
 
 # --- diagnostics ``aux`` written by dynamics.rhs ----------------------------------------------
 A_QBAR = 0  # dynamic pressure at the centre of mass, Pa

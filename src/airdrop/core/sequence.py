@@ -4,7 +4,7 @@ An event has a trigger kind (``layout.K_*``): an absolute time, an altitude pass
 descending, a pitot dynamic pressure crossing, or a delay after another event; an optional
 ``armed_by`` event before which it cannot fire; and actions: deploy and release parachutes, set
 reefing ratios, drop mass (a separation, which starts the unloading factor of the canopies then
-open). Integer structure lives in ``ev_int`` (kind, ref, armed_by, direction), per-parachute action
+open; it may give the remaining body's mass, inertia and centre-of-mass shift). Integer structure lives in ``ev_int`` (kind, ref, armed_by, direction), per-parachute action
 flags in ``deploy`` / ``release``, and numbers (trigger value, delay, jettisoned mass, reef ratios)
 in the parameter vector so that they can be dispersed and identified like any other parameter.
 """
@@ -74,15 +74,52 @@ def apply_actions(e, t, par, chutes, cs, rt, deploy, release, n_chutes):
         if release[e, c] != 0:
             cs[c, L.CS_DEPLOYED] = 0.0
     jett = par[b + L.E_JETTISON]
-    if jett > 0.0:
+    sep_mass = par[b + L.E_SEP_MASS]
+    if not math.isnan(sep_mass):
+        # separation with the remaining body's own mass properties (inertia about its own centre of mass)
+        rt[L.RT_MASS] = sep_mass
+        rt[L.RT_IXX] = par[b + L.E_SEP_IXX]
+        rt[L.RT_IYY] = par[b + L.E_SEP_IYY]
+        rt[L.RT_IZZ] = par[b + L.E_SEP_IZZ]
+    elif jett > 0.0:
+        # jettison_kg alone: the inertia scales with the mass, the centre of mass stays
         ratio = (rt[L.RT_MASS] - jett) / rt[L.RT_MASS]
         rt[L.RT_MASS] -= jett
         rt[L.RT_IXX] *= ratio
         rt[L.RT_IYY] *= ratio
         rt[L.RT_IZZ] *= ratio
+    if jett > 0.0 or not math.isnan(sep_mass):
         for c in range(n_chutes):
             if cs[c, L.CS_DEPLOYED] != 0.0 and deploy[e, c] == 0:
                 cs[c, L.CS_TSEP] = t
+
+
+@njit(cache=True, error_model="numpy")
+def shift_centre_of_mass(e, y, par, chutes, rt, n_chutes):
+    """Move the state from the old to the remaining body's centre of mass after event ``e``'s separation.
+
+    The remaining body's centre of mass sits at dr = (dx, 0, 0) from the old one (body axes, dx =
+    ``separation.cm_shift_m``). The rigid body keeps its rotation and the shed part carries its own
+    momentum away, so the new reference point moves with the old body's velocity field: position
+    x + R dr, velocity V + Omega x dr = (u, v + r dx, w - q dx), Omega unchanged. The canopies stay
+    where they are on the body, so their distance behind the centre of mass grows by dx, and the
+    pitot probe's position relative to it follows through ``rt[RT_CM_X]``. A state tracked this way is
+    the new centre of mass's, so the trajectory's position and velocity jump by R dr and R (Omega x dr).
+    """
+    dx = par[L.event_base(e, n_chutes) + L.E_SEP_DX]
+    if math.isnan(dx) or dx == 0.0:
+        return
+    q0, q1, q2, q3 = y[L.Y_Q0], y[L.Y_Q1], y[L.Y_Q2], y[L.Y_Q3]
+    qn2 = q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3
+    # first column of the body -> NED rotation (the body x axis in NED)
+    y[L.Y_NORTH] += dx * (q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) / qn2
+    y[L.Y_EAST] += dx * 2.0 * (q1 * q2 + q0 * q3) / qn2
+    y[L.Y_DOWN] += dx * 2.0 * (q1 * q3 - q0 * q2) / qn2
+    y[L.Y_V] += y[L.Y_R] * dx
+    y[L.Y_W] -= y[L.Y_Q] * dx
+    for c in range(n_chutes):
+        chutes[c, L.C_OFFSET] += dx
+    rt[L.RT_CM_X] += dx
 
 
 @njit(cache=True, error_model="numpy")

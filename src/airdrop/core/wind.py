@@ -13,7 +13,9 @@ Below the ground (z <= 0) or below z0 the profile wind is zero. ``wind_shear`` a
 along the wind direction, (m/s) per km above ground, on any model.
 
 Dryden gusts (MIL-F-8785C, sec. 3.7.2.4 / MIL-HDBK-1797) are generated outside the kernel by
-:func:`dryden_gusts` as a table of (time, north, east, down) gusts and interpolated in time.
+:func:`dryden_gusts` as a table of (time, north, east, down) gusts and interpolated in time by a
+C1 cubic spline whose derivative is the gust rate (:func:`gust_and_rate`). The gusts are uniform
+over the body (a time series); the mean profile is evaluated where it acts (at each canopy).
 """
 
 import math
@@ -104,27 +106,77 @@ def mean_wind(model, par, tab, z):
 
 
 @njit(cache=True, error_model="numpy")
-def gust(gtab, t, scale):
-    """Turbulence gust (north, east, down), m/s, at time ``t`` from a (time, n, e, d) table."""
+def _node_slope(gtab, k, c, dt):
+    """Slope of gust component ``c`` at table node ``k``: central difference inside, 0 at the end nodes."""
     n = gtab.shape[0]
+    if k <= 0 or k >= n - 1:
+        return 0.0
+    return (gtab[k + 1, c] - gtab[k - 1, c]) / (2.0 * dt)
+
+
+@njit(cache=True, error_model="numpy")
+def gust_and_rate(gtab, t, scale):
+    """Turbulence gust (north, east, down) in m/s and its time derivative in m/s2 at time ``t``.
+
+    The (time, n, e, d) table is interpolated by the cubic Hermite spline through its nodes with
+    central-difference slopes (Catmull-Rom; slopes 0 at the first and last node, beyond which the end
+    value holds), so the gust is continuous with a continuous rate, and the rate returned is the exact
+    derivative of the gust returned. The rate is that of the band-limited series the table holds (the
+    Dryden filter's own derivative is white noise): finer tables give rougher rates.
+    """
+    n = gtab.shape[0]
+    out = np.zeros(6)
     if n < 2 or scale == 0.0:
-        return 0.0, 0.0, 0.0
+        return out
     dt = gtab[1, 0] - gtab[0, 0]
     x = (t - gtab[0, 0]) / dt
     if x <= 0.0:
-        i = 0
-        w = 0.0
-    elif x >= n - 1:
+        for c in range(3):
+            out[c] = scale * gtab[0, c + 1]
+        return out
+    if x >= n - 1:
+        for c in range(3):
+            out[c] = scale * gtab[n - 1, c + 1]
+        return out
+    i = int(x)
+    if i > n - 2:
         i = n - 2
-        w = 1.0
-    else:
-        i = int(x)
-        w = x - i
-    return (
-        scale * (gtab[i, 1] + w * (gtab[i + 1, 1] - gtab[i, 1])),
-        scale * (gtab[i, 2] + w * (gtab[i + 1, 2] - gtab[i, 2])),
-        scale * (gtab[i, 3] + w * (gtab[i + 1, 3] - gtab[i, 3])),
-    )
+    s = x - i
+    s2 = s * s
+    s3 = s2 * s
+    h00 = 2.0 * s3 - 3.0 * s2 + 1.0
+    h10 = s3 - 2.0 * s2 + s
+    h01 = -2.0 * s3 + 3.0 * s2
+    h11 = s3 - s2
+    d00 = (6.0 * s2 - 6.0 * s) / dt
+    d10 = 3.0 * s2 - 4.0 * s + 1.0
+    d01 = (-6.0 * s2 + 6.0 * s) / dt
+    d11 = 3.0 * s2 - 2.0 * s
+    for c in range(3):
+        g0 = gtab[i, c + 1]
+        g1 = gtab[i + 1, c + 1]
+        m0 = _node_slope(gtab, i, c + 1, dt)
+        m1 = _node_slope(gtab, i + 1, c + 1, dt)
+        out[c] = scale * (h00 * g0 + h10 * dt * m0 + h01 * g1 + h11 * dt * m1)
+        out[3 + c] = scale * (d00 * g0 + d10 * m0 + d01 * g1 + d11 * m1)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def gust(gtab, t, scale):
+    """Turbulence gust (north, east, down), m/s, at time ``t`` from a (time, n, e, d) table
+    (the spline of :func:`gust_and_rate`)."""
+    g = gust_and_rate(gtab, t, scale)
+    return g[0], g[1], g[2]
+
+
+@njit(cache=True, error_model="numpy")
+def mean_wind_gradient(model, par, tab, z):
+    """Mean wind (north, east) at altitude ``z`` (m/s) and its altitude gradient ((m/s) per m), the
+    gradient as the forward difference over 1 m (exact on linear profiles and between table nodes)."""
+    n0, e0 = mean_wind(model, par, tab, z)
+    n1, e1 = mean_wind(model, par, tab, z + 1.0)
+    return n0, e0, n1 - n0, e1 - e0
 
 
 @njit(cache=True, error_model="numpy")

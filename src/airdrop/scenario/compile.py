@@ -140,6 +140,37 @@ def _aero(s: Scenario, base: Path):
             np.ascontiguousarray(np.array([a.ca, a.cn, a.cm], float)))
 
 
+PITOT_LAWS = {"cos2": L.PITOT_COS2, "flat_then_cos2": L.PITOT_FLAT_COS2, "table": L.PITOT_TABLE}
+
+
+def _pitot(pt, put, p: np.ndarray) -> None:
+    """Fill the pitot block (``G_PITOT_*``)."""
+    for k, slot in enumerate((L.G_PITOT_X, L.G_PITOT_Y, L.G_PITOT_Z)):
+        put(f"vehicle.pitot.position_m.{k}", slot, pt.position_m[k])
+    p[L.G_PITOT_LAW] = PITOT_LAWS[pt.recovery]
+    put("vehicle.pitot.alpha0_deg" if pt.recovery == "flat_then_cos2" else "", L.G_PITOT_ALPHA0, pt.alpha0_deg)
+    if pt.recovery == "table":
+        p[L.G_PITOT_NODES] = len(pt.alpha_deg)
+        for k in range(len(pt.alpha_deg)):
+            put(f"vehicle.pitot.alpha_deg.{k}", L.G_PITOT_NODE_ALPHA + k, pt.alpha_deg[k])
+            put(f"vehicle.pitot.ratio.{k}", L.G_PITOT_NODE_REC + k, pt.ratio[k])
+
+
+def _separation(e, pre: str, b: int, put, p: np.ndarray, mass0_kg: float) -> None:
+    """Fill an event's separation slots (``E_SEP_*``; NaN mass when only ``jettison_kg`` applies)."""
+    sep = e.separation
+    p[b + L.E_SEP_DX] = 0.0
+    if sep is None:
+        p[b + L.E_SEP_MASS] = p[b + L.E_SEP_IXX] = p[b + L.E_SEP_IYY] = p[b + L.E_SEP_IZZ] = np.nan
+        return
+    if sep.mass_kg >= mass0_kg:
+        raise InputError(f"{pre}separation.mass_kg: {sep.mass_kg} kg is not less than vehicle.mass_kg {mass0_kg}")
+    put(pre + "separation.mass_kg", b + L.E_SEP_MASS, sep.mass_kg)
+    for k, slot in enumerate((L.E_SEP_IXX, L.E_SEP_IYY, L.E_SEP_IZZ)):
+        put(pre + f"separation.inertia_kgm2.{k}", b + slot, sep.inertia_kgm2[k])
+    put(pre + "separation.cm_shift_m", b + L.E_SEP_DX, sep.cm_shift_m)
+
+
 def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
     """Turn a validated scenario into kernel arrays and the dotted-path index."""
     base = Path(base_dir) if base_dir is not None else Path.cwd()
@@ -188,6 +219,7 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
     put("vehicle.cd", L.G_CD, veh.cd)
     put("vehicle.reference_length_m", L.G_REF_LENGTH, veh.reference_length_m)
     put("vehicle.cmq", L.G_CMQ, veh.cmq)
+    _pitot(veh.pitot, put, p)
     put("release.altitude_m", L.G_REL_ALT, rel.altitude_m)
     put("release.speed_mps", L.G_REL_SPEED, rel.speed_mps)
     put("release.flight_path_deg", L.G_REL_FPA, rel.flight_path_deg)
@@ -225,6 +257,10 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
         put(pre + "drag_law.qbar_slope_per_kpa", b + L.C_CD_QSLOPE, c.drag_law.qbar_slope_per_kpa)
         put(pre + "drag_law.mach2", b + L.C_CD_MACH2, c.drag_law.mach2)
         put(pre + "drag_law.reynolds_slope", b + L.C_CD_RE, c.drag_law.reynolds_slope)
+        p[b + L.C_FK] = 1.0 if am.froude_krylov else 0.0
+        p[b + L.C_VOLUME] = np.nan
+        if am.enclosed_volume_m3 is not None:
+            put(pre + "apparent_mass.enclosed_volume_m3", b + L.C_VOLUME, am.enclosed_volume_m3)
 
     ev_int = np.full((ne, L.N_EI), -1, dtype=np.int64)
     deploy = np.zeros((ne, nc), dtype=np.int8)
@@ -249,6 +285,7 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
         ev_int[j, L.EI_ARMED_BY] = enames.index(wh.armed_by) if wh.armed_by else -1
         ev_int[j, L.EI_DIRECTION] = {"any": 0, "rising": 1, "falling": -1}[wh.direction]
         put(pre + "jettison_kg", b + L.E_JETTISON, e.jettison_kg)
+        _separation(e, pre, b, put, p, veh.mass_kg)
         for i, cname in enumerate(names):
             slot = b + L.N_EVENT_FIXED + i
             if cname in e.reef:

@@ -151,6 +151,35 @@ class AeroTable(Strict):
         return self
 
 
+class Pitot(Strict):
+    """The pitot probe the ``dynamic_pressure_pa`` triggers read (core/pitot.py). ``position_m``: on the
+    body, body axes (x toward the nose, y right, z down) from the centre of mass at release; the probe
+    reads q_p R(alpha_p) with q_p and alpha_p from its own air-relative velocity V_r + Omega x r_p.
+    ``recovery``: ``cos2`` (R = cos^2 alpha_p, i.e. 1/2 rho u_p^2; the default, as before),
+    ``flat_then_cos2`` (R = 1 up to ``alpha0_deg``, then cos^2 of the remaining angle stretched to
+    90 deg) or ``table`` (``alpha_deg`` / ``ratio`` nodes, linear, constant beyond the ends)."""
+
+    position_m: Annotated[list[float], Field(min_length=3, max_length=3)] = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    recovery: Literal["cos2", "flat_then_cos2", "table"] = "cos2"
+    alpha0_deg: Annotated[float, Field(ge=0, lt=90)] = 20.0
+    alpha_deg: Annotated[list[Annotated[float, Field(ge=0, le=180)]], Field(min_length=1, max_length=12)] | None = None
+    ratio: Annotated[list[Annotated[float, Field(ge=0, le=1.5)]], Field(min_length=1, max_length=12)] | None = None
+
+    @model_validator(mode="after")
+    def _table(self):
+        given = self.alpha_deg is not None or self.ratio is not None
+        if self.recovery == "table":
+            if self.alpha_deg is None or self.ratio is None:
+                raise ValueError("recovery: table needs alpha_deg and ratio (up to 12 nodes each)")
+            if len(self.alpha_deg) != len(self.ratio):
+                raise ValueError(f"alpha_deg and ratio must have the same length ({len(self.alpha_deg)} vs {len(self.ratio)})")
+            if any(b <= a for a, b in zip(self.alpha_deg, self.alpha_deg[1:])):
+                raise ValueError("alpha_deg must be strictly increasing")
+        elif given:
+            raise ValueError(f"alpha_deg and ratio belong to recovery: table (recovery is {self.recovery})")
+        return self
+
+
 class Vehicle(Strict):
     mass_kg: PositiveFloat
     inertia_kgm2: Annotated[list[PositiveFloat], Field(min_length=3, max_length=3)]
@@ -159,6 +188,7 @@ class Vehicle(Strict):
     reference_length_m: PositiveFloat = 1.0
     cmq: float = 0.0
     aero: AeroTable | None = None
+    pitot: Pitot = Field(default_factory=Pitot)
 
 
 class Attitude(Strict):
@@ -214,6 +244,10 @@ class ApparentMass(Strict):
     alpha33_kg: NonNegFloat = 0.0
     alpha66_kgm2: NonNegFloat = 0.0
     alpha26_kgm: float = 0.0
+    # Froude-Krylov force rho V_enclosed DW/Dt of the air's own acceleration on the enclosed volume
+    # (off by default); the volume defaults to the hemisphere of the projected radius, 2/3 pi R_p^3
+    froude_krylov: bool = False
+    enclosed_volume_m3: PositiveFloat | None = None
 
     @model_validator(mode="before")
     @classmethod
@@ -269,6 +303,17 @@ class When(Strict):
         return self
 
 
+class Separation(Strict):
+    """Mass properties of the body that remains after a separation: its mass, its inertia about its
+    own centre of mass, and the shift of that centre of mass along the body x axis (toward the nose
+    positive). The state moves to the new centre of mass (velocity V + Omega x dr); canopy offsets and
+    the pitot position stay fixed on the body, measured from the centre of mass at release."""
+
+    mass_kg: PositiveFloat
+    inertia_kgm2: Annotated[list[PositiveFloat], Field(min_length=3, max_length=3)]
+    cm_shift_m: float = 0.0
+
+
 class Event(Strict):
     name: str
     when: When
@@ -276,6 +321,14 @@ class Event(Strict):
     release: list[str] = Field(default_factory=list)
     jettison_kg: NonNegFloat = 0.0
     reef: dict[str, Annotated[float, Field(gt=0, le=1)]] = Field(default_factory=dict)
+    separation: Separation | None = None
+
+    @model_validator(mode="after")
+    def _one_mass_law(self):
+        if self.separation is not None and self.jettison_kg > 0.0:
+            raise ValueError("give either jettison_kg (the inertia scales with the mass) or separation: "
+                             "{mass_kg, inertia_kgm2, cm_shift_m}, not both")
+        return self
 
 
 class Solver(Strict):
