@@ -41,6 +41,7 @@ from .sequence import (
     event_function,
     next_break,
     on_fired,
+    shift_centre_of_mass,
 )
 from .steppers import NY, dense, eval_rhs, trial_step
 
@@ -153,6 +154,7 @@ def _fire_due_events(t, y, k1, aux, model, ev_int, deploy, release, es, etol, ev
             break
         cs_before[:, :] = cs
         apply_actions(e, t, par, chutes, cs, rt, deploy, release, n_chutes)
+        shift_centre_of_mass(e, y, par, chutes, rt, n_chutes)
         impulse = opening_impulse(t, y, par, chutes, cs, cs_before, rt, model[4], model[5], model[6], model[7])
         eval_rhs(t, y, k1, aux, model)
         _event_record(evrec[e], t, y, aux, rt[L.RT_MASS], impulse)
@@ -342,7 +344,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     cs = np.zeros((n_chutes, L.N_CS))
     cs[:, L.CS_TSEP] = np.nan
     cs_before = cs.copy()
-    rt = np.array([par[L.G_MASS], par[L.G_IXX], par[L.G_IYY], par[L.G_IZZ]])
+    rt = np.array([par[L.G_MASS], par[L.G_IXX], par[L.G_IYY], par[L.G_IZZ], 0.0])
     atm = atm.copy()
     if atm[0] == ATM_US76:
         us76_fill(atm, par[L.G_TEMP_OFFSET])
