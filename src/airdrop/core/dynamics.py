@@ -33,7 +33,7 @@ from . import layout as L
 from .aerodynamics import apparent_mass, drag_area, enclosed_volume, opening, payload_aero, viscosity
 from .atmosphere import air
 from .pitot import pitot_reading
-from .wind import gust_and_rate, mean_wind, mean_wind_gradient
+from .wind import gust_and_rate, mean_wind, mean_wind_gradient, wind_ned
 
 R_EARTH_M = 6371008.8  # mean Earth radius (IUGG) for the inverse-square gravity law
 
