@@ -6,6 +6,9 @@ Laws and their sources:
 - Inflation factor K_I = gain * ((t - t_LS) / t_fill) ** exponent until full inflation, then 1
   (Cao & Wei 2020, eq. 6; the gain above 1 is the opening overshoot). A reefing change from ratio
   r0 to r1 re-runs the same law between the two: (C_D S) = C_D S0 [r0 + (r1 - r0) K_I].
+- Filling distance (Knacke 1992, ch. 5): fill time t_f = n D0 / v_ls set at line stretch from the
+  speed there, drag-area ratio K = peak (tau / tau_p)^n then a half-cosine down to 1 at full inflation
+  (``overshoot_shape``).
 - Unloading factor after a separation K_off = 1 - (1 - p4) exp(-(t - t_sep) / p5) (Cao & Wei eq. 8).
 - Canopy apparent mass from geometry: an inflated canopy of projected radius R_p = ratio * D0 / 2
   treated as a hemispherical cup of volume V_h = 2/3 pi R_p^3; alpha11 = k11 rho V_h,
@@ -29,9 +32,55 @@ from . import layout as L
 
 
 @njit(cache=True, error_model="numpy")
+def fill_time(pc, cs):
+    """Fill time of the current transition, s: the power law's ``fill_time_s``, or for the
+    filling-distance law the time set when the transition started (``CS_FILL``); 0 for instant."""
+    if pc[L.C_INFL_MODEL] == L.INFL_POWER:
+        return pc[L.C_FILL_TIME]
+    if pc[L.C_INFL_MODEL] == L.INFL_FILLING:
+        return cs[L.CS_FILL]
+    return 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def filling_distance_time(pc, speed):
+    """Fill time of the constant-filling-distance law, t_f = n D0 / v_ls, s.
+
+    The canopy fills over a constant distance of n nominal diameters D0 = sqrt(4 S0 / pi) travelled
+    at the speed at line stretch v_ls (Knacke, Parachute Recovery Systems Design Manual, 1992,
+    ch. 5, canopy filling time; n the canopy fill constant of the canopy type). A canopy opening
+    faster fills in less time. ``speed`` is floored at 1 cm/s so that a canopy deployed at rest
+    still fills in a finite time.
+    """
+    d0 = math.sqrt(4.0 * pc[L.C_AREA] / math.pi)
+    return pc[L.C_FILL_N] * d0 / max(speed, 0.01)
+
+
+@njit(cache=True, error_model="numpy")
 def fill_end(pc, cs):
-    """End of the current power-law inflation (full inflation), s: the one expression of this break."""
-    return cs[L.CS_T0] + pc[L.C_FILL_TIME]
+    """End of the current inflation (full inflation), s: the one expression of this break."""
+    return cs[L.CS_T0] + fill_time(pc, cs)
+
+
+@njit(cache=True, error_model="numpy")
+def overshoot_shape(tau, n, peak, tau_peak):
+    """Drag-area ratio K and geometric opening s (0..1) of the filling-distance law at fill fraction tau.
+
+    K = peak (tau / tau_p)^n up to the peak at tau_p, then a half-cosine from ``peak`` to 1 at
+    tau = 1 (zero slope at both ends): the drag area exceeding its steady value while the canopy
+    overshoots its steady shape (Knacke 1992, ch. 5, the opening-force overshoot; peak = 1 and
+    tau_p = 1 give the plain law K = tau^n). The canopy's size s = min(tau / tau_p, 1)^n reaches its
+    full size at the peak. Returns (K, s, ds/dtau).
+    """
+    tp = min(max(tau_peak, 1e-6), 1.0)
+    if tau < tp:
+        x = tau / tp
+        s = x ** n
+        return peak * s, s, n * x ** (n - 1.0) / tp
+    if tp >= 1.0:
+        return peak, 1.0, 0.0
+    phase = (tau - tp) / (1.0 - tp)
+    return peak + (1.0 - peak) * 0.5 * (1.0 - math.cos(math.pi * phase)), 1.0, 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -60,17 +109,22 @@ def opening(pc, cs, t):
         return 0.0, 0.0, 0.0
     f0 = cs[L.CS_FROM]
     f1 = cs[L.CS_TO]
-    if pc[L.C_INFL_MODEL] == L.INFL_POWER and pc[L.C_FILL_TIME] > 0.0:
+    model = pc[L.C_INFL_MODEL]
+    tf = fill_time(pc, cs)
+    if model != L.INFL_INSTANT and tf > 0.0:
         # inflating on [t0, fill_end): the same expression decides the side here and in
         # sequence.next_break, so a step ending on the break sees the left limit (t < fill_end)
         # and the derivative just past it the full canopy
         if t < fill_end(pc, cs):
-            tau = min((t - cs[L.CS_T0]) / pc[L.C_FILL_TIME], 1.0)
+            tau = min((t - cs[L.CS_T0]) / tf, 1.0)
             if tau <= 0.0:
                 return f0, f0, 0.0
             n = pc[L.C_EXPONENT]
+            if model == L.INFL_FILLING:
+                k, s, ds = overshoot_shape(tau, n, pc[L.C_OVER_PEAK], pc[L.C_OVER_AT])
+                return f0 + (f1 - f0) * k, f0 + (f1 - f0) * s, (f1 - f0) * ds / tf
             shape = tau ** n
-            dshape = n * tau ** (n - 1.0) / pc[L.C_FILL_TIME]
+            dshape = n * tau ** (n - 1.0) / tf
             aero = f0 + (f1 - f0) * pc[L.C_GAIN] * shape
             return aero, f0 + (f1 - f0) * shape, (f1 - f0) * dshape
     return f1, f1, 0.0

@@ -42,6 +42,7 @@ from .sequence import (
     next_break,
     on_fired,
     shift_centre_of_mass,
+    start_fills,
 )
 from .steppers import NY, dense, eval_rhs, trial_step
 
@@ -133,6 +134,45 @@ def _event_record(rec, t, y, aux, mass, impulse):
     rec[L.R_IMPULSE] = impulse
 
 
+@njit(cache=True, error_model="numpy")
+def _design_record(rec, qbar_ls, cds, t_fill):
+    """Design-load inputs of an event record; its stage peak starts at the pull just after the event."""
+    rec[L.R_QBAR_LS] = qbar_ls
+    rec[L.R_CDS] = cds
+    rec[L.R_FILL] = t_fill
+    rec[L.R_PEAK_FORCE] = rec[L.R_FORCE]
+    rec[L.R_T_PEAK_FORCE] = rec[L.R_TIME]
+
+
+STAGE_PEAK_WINDOW_S = 1.0  # the stage peak is searched on the dense output until 2 t_fill + this after the event
+
+
+@njit(cache=True, error_model="numpy")
+def _stage_peak(evrec, stage, t, hh, stiff, y, k1, ks, k7, ynew, aux0, aux1, yi, dy_scratch, aux_scratch, model,
+                scratch):
+    """Peak canopy pull of the current stage (from the last event fired, ``stage - 1``, to the next).
+
+    Every step end is offered; in the opening window after the event (twice its fill time plus
+    STAGE_PEAK_WINDOW_S) the step's dense output is searched like the flight's peak
+    (``locate.peaks_in_step`` on a scratch summary that watches only the pull). Returns rhs evaluations."""
+    e = int(stage) - 1
+    if e < 0:
+        return 0
+    rec = evrec[e]
+    if t > rec[L.R_TIME] + 2.0 * rec[L.R_FILL] + STAGE_PEAK_WINDOW_S:
+        if aux1[L.A_FORCE] > rec[L.R_PEAK_FORCE]:
+            rec[L.R_PEAK_FORCE] = aux1[L.A_FORCE]
+            rec[L.R_T_PEAK_FORCE] = t + hh
+        return 0
+    scratch[L.S_MAX_QBAR] = np.inf  # qbar is not watched
+    scratch[L.S_PEAK_FORCE] = rec[L.R_PEAK_FORCE]
+    scratch[L.S_T_PEAK_FORCE] = rec[L.R_T_PEAK_FORCE]
+    n = peaks_in_step(t, hh, stiff, y, k1, ks, k7, ynew, aux0, aux1, yi, dy_scratch, aux_scratch, model, scratch)
+    rec[L.R_PEAK_FORCE] = scratch[L.S_PEAK_FORCE]
+    rec[L.R_T_PEAK_FORCE] = scratch[L.S_T_PEAK_FORCE]
+    return n
+
+
 # ----------------------------------------------------------------------------- the flight's handlers
 
 @njit(cache=True, error_model="numpy")
@@ -153,11 +193,14 @@ def _fire_due_events(t, y, k1, aux, model, ev_int, deploy, release, es, etol, ev
         if e < 0:
             break
         cs_before[:, :] = cs
+        qbar_ls = aux[L.A_QBAR]
         apply_actions(e, t, par, chutes, cs, rt, deploy, release, n_chutes)
+        cds, t_fill = start_fills(e, t, aux, par, chutes, cs, cs_before, n_chutes)
         shift_centre_of_mass(e, y, par, chutes, rt, n_chutes)
         impulse = opening_impulse(t, y, par, chutes, cs, cs_before, rt, model[4], model[5], model[6], model[7])
         eval_rhs(t, y, k1, aux, model)
         _event_record(evrec[e], t, y, aux, rt[L.RT_MASS], impulse)
+        _design_record(evrec[e], qbar_ls, cds, t_fill)
         on_fired(e, t, y, aux, par, ev_int, es, n_chutes)
         stage = e + 1.0
         n_fired += 1
@@ -370,6 +413,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     probe_aux = np.zeros((N_PROBE - 1, L.N_AUX))
     ks = np.zeros((6, NY))
     jac = np.zeros((NY, NY))
+    stage_scratch = np.zeros(L.N_SUMMARY)
     eval_rhs(t, y, k1, aux, model)
     for e in range(n_ev):
         if ev_int[e, L.EI_ARMED_BY] < 0:
@@ -454,6 +498,8 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
         n_rhs += n
         n_rhs += peaks_in_step(t, hh, stiff, y, k1, ks, k7, ynew, aux, aux_new, yi, dy_scratch, aux_scratch, model,
                                 summary)
+        n_rhs += _stage_peak(evrec, stage, t, hh, stiff, y, k1, ks, k7, ynew, aux, aux_new, yi, dy_scratch,
+                             aux_scratch, model, stage_scratch)
         t_prev = t
         t = t_next
         _accept(y, k1, ynew, k7)

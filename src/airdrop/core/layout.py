@@ -113,11 +113,16 @@ C_CD_MACH2 = 19  # drag-law extension: cd *= 1 + k M^2, -
 C_CD_RE = 20  # drag-law extension: cd *= 1 + k ln(Re / 1e5), Re on the nominal diameter, -
 C_FK = 21  # 1: Froude-Krylov force rho V_enclosed DW/Dt on the canopy, 0: off
 C_VOLUME = 22  # enclosed volume of the open canopy, m3 (NaN: the hemisphere of the projected radius)
-N_CHUTE = 23
+# filling-distance inflation (INFL_FILLING): t_fill = n D0 / v_ls, with an optional overshoot
+C_FILL_N = 23  # canopy fill constant n, - (Knacke 1992, ch. 5)
+C_OVER_PEAK = 24  # drag-area overshoot: peak K of the drag-area ratio during filling, - (1: none)
+C_OVER_AT = 25  # time of the peak as a fraction of the fill time, - (1: at full inflation)
+N_CHUTE = 26
 
 # model codes stored in the parachute block
 INFL_INSTANT = 0  # C_INFL_MODEL
 INFL_POWER = 1
+INFL_FILLING = 2  # constant filling distance: the fill time is set at line stretch from the speed there
 AM_NONE = 0  # C_AM_MODEL
 AM_CANOPY = 1
 AM_FIXED = 2
@@ -178,7 +183,8 @@ CS_T0 = 1  # start of the current opening transition, s
 CS_FROM = 2  # opening ratio at the start of the transition
 CS_TO = 3  # target opening ratio (reef ratio or 1)
 CS_TSEP = 4  # separation time for unloading (NaN: none)
-N_CS = 5
+CS_FILL = 5  # fill time of the current transition, s (set when it starts: power law or filling distance)
+N_CS = 6
 
 # --- runtime mass properties ``rt`` -------------------------------------------------------------
 RT_MASS = 0  # kg
@@ -218,6 +224,10 @@ N_AC = 5
 EVREC_NAMES = (
     "fired", "time_s", "north_m", "east_m", "altitude_m", "qbar_pa", "pitot_qbar_pa",
     "alpha_deg", "airspeed_mps", "mass_kg", "force_n", "impulse_ns",
+    # design loads (appended): dynamic pressure just before the event's actions (at line stretch for a
+    # deploy), steady drag area of the canopies the event opens or reefs, the peak canopy pull from the
+    # event to the next one and its time, and the fill time the event started
+    "qbar_ls_pa", "drag_area_m2", "peak_force_n", "t_peak_force_s", "fill_time_s",
 )
 N_EVREC = len(EVREC_NAMES)
 R_FIRED = EVREC_NAMES.index("fired")
@@ -232,6 +242,11 @@ R_AIRSPEED = EVREC_NAMES.index("airspeed_mps")
 R_MASS = EVREC_NAMES.index("mass_kg")
 R_FORCE = EVREC_NAMES.index("force_n")
 R_IMPULSE = EVREC_NAMES.index("impulse_ns")  # |m dV| of an opening impulse (apparent mass added at once), N s
+R_QBAR_LS = EVREC_NAMES.index("qbar_ls_pa")  # Pa, before the actions (continuous through an impulse's left side)
+R_CDS = EVREC_NAMES.index("drag_area_m2")  # sum of cd S0 r_target over the canopies this event deploys or reefs
+R_PEAK_FORCE = EVREC_NAMES.index("peak_force_n")  # peak canopy pull from this event to the next, N
+R_T_PEAK_FORCE = EVREC_NAMES.index("t_peak_force_s")  # its time, s
+R_FILL = EVREC_NAMES.index("fill_time_s")  # longest fill time started by this event, s (0: instant)
 
 # --- summary vector -----------------------------------------------------------------------------
 S_STATUS = 0

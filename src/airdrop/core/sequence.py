@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
-from .aerodynamics import fill_end, opening
+from .aerodynamics import fill_end, filling_distance_time, opening
 
 
 @njit(cache=True, error_model="numpy")
@@ -146,7 +146,7 @@ def next_break(t, es, chutes, cs):
         if es[k, L.ES_FIRED] == 0.0 and not math.isnan(ts) and ts < tb:
             tb = ts
     for c in range(chutes.shape[0]):
-        if cs[c, L.CS_DEPLOYED] != 0.0 and chutes[c, L.C_INFL_MODEL] == L.INFL_POWER:
+        if cs[c, L.CS_DEPLOYED] != 0.0 and chutes[c, L.C_INFL_MODEL] != L.INFL_INSTANT:
             te = fill_end(chutes[c], cs[c])
             if te > t and te < tb:
                 tb = te
@@ -161,3 +161,31 @@ def due_event(t, es, tol):
         if es[k, L.ES_FIRED] == 0.0 and not math.isnan(ts) and ts <= t + tol:
             return k
     return -1
+
+
+@njit(cache=True, error_model="numpy")
+def start_fills(e, t, aux, par, chutes, cs, cs_before, n_chutes):
+    """Fill times of the transitions event ``e`` started at ``t``, and the design-load inputs.
+
+    A transition started now (a deploy or a reef change: ``CS_T0`` moved to ``t``) gets its fill time
+    ``CS_FILL``: the power law's fixed time, or the filling-distance law's n D0 / v_ls with v_ls the
+    airspeed just before the event (``aux`` at ``t``, the speed at line stretch). Returns (steady drag
+    area cd S0 r_target of those canopies, m2; longest fill time started, s).
+    """
+    cds = 0.0
+    tf_max = 0.0
+    for c in range(n_chutes):
+        if cs[c, L.CS_DEPLOYED] == 0.0 or cs[c, L.CS_T0] != t:
+            continue
+        if cs_before[c, L.CS_DEPLOYED] != 0.0 and cs_before[c, L.CS_T0] == t:
+            continue  # started by an earlier event at the same instant
+        pc = chutes[c]
+        if pc[L.C_INFL_MODEL] == L.INFL_FILLING:
+            cs[c, L.CS_FILL] = filling_distance_time(pc, aux[L.A_AIRSPEED])
+        elif pc[L.C_INFL_MODEL] == L.INFL_POWER:
+            cs[c, L.CS_FILL] = pc[L.C_FILL_TIME]
+        else:
+            cs[c, L.CS_FILL] = 0.0
+        tf_max = max(tf_max, cs[c, L.CS_FILL])
+        cds += pc[L.C_CD] * pc[L.C_AREA] * cs[c, L.CS_TO]
+    return cds, tf_max

@@ -245,6 +245,12 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
             put(pre + "inflation.fill_time_s", b + L.C_FILL_TIME, c.inflation.fill_time_s)
             put(pre + "inflation.gain", b + L.C_GAIN, c.inflation.gain)
             put(pre + "inflation.exponent", b + L.C_EXPONENT, c.inflation.exponent)
+        elif c.inflation.model == "filling_distance":
+            p[b + L.C_INFL_MODEL] = L.INFL_FILLING
+            put(pre + "inflation.fill_constant_n", b + L.C_FILL_N, c.inflation.fill_constant_n)
+            put(pre + "inflation.exponent", b + L.C_EXPONENT, c.inflation.exponent)
+            put(pre + "inflation.overshoot.peak_factor", b + L.C_OVER_PEAK, c.inflation.overshoot.peak_factor)
+            put(pre + "inflation.overshoot.peak_at", b + L.C_OVER_AT, c.inflation.overshoot.peak_at)
         else:
             p[b + L.C_INFL_MODEL] = L.INFL_INSTANT
         put(pre + "unloading.initial_ratio", b + L.C_UNLOAD_RATIO, c.unloading.initial_ratio)
@@ -416,8 +422,34 @@ def events_list(comp: Compiled, ev: np.ndarray) -> list[dict]:
         for k, key in enumerate(L.EVREC_NAMES):
             if key != "fired":
                 rec[key] = float(ev[j, k]) if rec["fired"] else None
+        rec["design_loads"] = design_loads(ev[j]) if rec["fired"] else None
         out.append(rec)
     return out
+
+
+def opening_load_factor(peak_force_n, qbar_ls_pa, drag_area_m2):
+    """Opening-load factor C_k = F_peak / (q_ls (C_D S)), -: the peak pull over the steady drag force at the
+    dynamic pressure of line stretch (Knacke 1992, ch. 5, opening-force coefficient C_x). NaN where the event
+    opens nothing or the pressure is zero. Works on floats and arrays."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        den = np.asarray(qbar_ls_pa, dtype=float) * np.asarray(drag_area_m2, dtype=float)
+        ck = np.where(den > 0.0, np.asarray(peak_force_n, dtype=float) / np.where(den > 0.0, den, 1.0), np.nan)
+    return ck if ck.ndim else float(ck)
+
+
+def design_loads(rec: np.ndarray) -> dict | None:
+    """Design loads of one event record (``layout.R_*``): None for an event that opens or reefs no canopy.
+
+    ``opening_peak_n`` is the peak canopy pull from the event to the next one (and ``opening_peak_time_s``
+    its time); the snatch peak needs a riser model with line stretch and is None with the rigid riser."""
+    if not rec[L.R_CDS] > 0.0:
+        return None
+    peak = float(rec[L.R_PEAK_FORCE])
+    ck = opening_load_factor(peak, rec[L.R_QBAR_LS], rec[L.R_CDS])
+    return {"snatch_peak_n": None, "snatch_time_s": None, "opening_peak_n": peak,
+            "opening_peak_time_s": float(rec[L.R_T_PEAK_FORCE]), "qbar_ls_pa": float(rec[L.R_QBAR_LS]),
+            "drag_area_m2": float(rec[L.R_CDS]), "fill_time_s": float(rec[L.R_FILL]),
+            "opening_load_factor": None if np.isnan(ck) else ck}
 
 
 def flight_summary(comp: Compiled, flight: Flight) -> dict:

@@ -222,7 +222,25 @@ class PowerInflation(Strict):
     exponent: PositiveFloat = 1.0
 
 
-Inflation = Annotated[Union[InstantInflation, PowerInflation], Field(discriminator="model")]
+class Overshoot(Strict):
+    """Drag area exceeding its steady value during filling: K peaks at ``peak_factor`` at ``peak_at`` of the
+    fill time, then falls to 1 by a half-cosine at full inflation."""
+
+    peak_factor: Annotated[float, Field(ge=1.0, le=5.0)] = 1.0
+    peak_at: Annotated[float, Field(gt=0.0, le=1.0)] = 1.0
+
+
+class FillingDistanceInflation(Strict):
+    """Constant filling distance (Knacke 1992, ch. 5): fill time t_f = n D0 / v_ls, v_ls the airspeed at line
+    stretch and D0 = sqrt(4 S0 / pi); K = peak (tau / tau_p)^exponent, tau = (t - t_LS) / t_f."""
+
+    model: Literal["filling_distance"]
+    fill_constant_n: PositiveFloat
+    exponent: PositiveFloat = 1.0
+    overshoot: Overshoot = Field(default_factory=Overshoot)
+
+
+Inflation = Annotated[Union[InstantInflation, PowerInflation, FillingDistanceInflation], Field(discriminator="model")]
 
 
 class Unloading(Strict):
