@@ -34,15 +34,19 @@ from ..output.io import (
 )
 from ..scenario import load_scenario, scenario_dict
 from ..scenario.compile import Compiled, compile_scenario, run_batch, run_one
+from . import loads
 from .dispersion import DispersionPlan, gust_seeds, parse_dispersions
 
 PRODUCTS = ["samples.parquet", "summary.json", "report.md"]
 PLOT_FILES = ["landing_scatter.png", "probplot_north.png", "probplot_east.png", "miss_distance.png",
-              "probplot_miss_distance.png", "aoa_ejection.png"]
+              "probplot_miss_distance.png", "aoa_ejection.png", "design_loads.png"]
 MANIFEST, CHUNKS = "manifest.json", "chunks"
 FORMAT = "airdrop-montecarlo-1"
 EVENT_FIELDS = {"time_s": L.R_TIME, "altitude_m": L.R_ALT, "qbar_pa": L.R_QBAR, "pitot_qbar_pa": L.R_QBAR_PITOT,
-                "alpha_deg": L.R_ALPHA, "airspeed_mps": L.R_AIRSPEED, "force_n": L.R_FORCE}
+                "alpha_deg": L.R_ALPHA, "airspeed_mps": L.R_AIRSPEED, "force_n": L.R_FORCE,
+                # design loads (montecarlo.loads)
+                "peak_force_n": L.R_PEAK_FORCE, "t_peak_force_s": L.R_T_PEAK_FORCE, "qbar_ls_pa": L.R_QBAR_LS,
+                "drag_area_m2": L.R_CDS}
 STATUS_KERNEL_ERROR = -1  # the kernel raised instead of returning a status
 ROW_GROUP = 16384  # rows per row group of samples.parquet
 GUST_BATCH_BYTES = 64e6  # cap on the gust tables of one compiled call (turbulent scenarios)
@@ -502,7 +506,7 @@ def read_samples(out: Path, job: MonteCarloJob, eject: str | None):
     import pyarrow.parquet as pq
 
     cols = ["sample", "status", "error", *job.plan.paths, "landing_north_m", "landing_east_m", "miss_distance_m",
-            "peak_force_n"] + ([f"{eject}_alpha_deg"] if eject else [])
+            "peak_force_n"] + ([f"{eject}_alpha_deg"] if eject else []) + loads.columns(job.comp.event_names)
     table = pq.read_table(out / "samples.parquet", columns=cols)
     df = pd.DataFrame(table.to_pandas(self_destruct=True, split_blocks=True))
     del table
@@ -546,6 +550,7 @@ def summarize(df, job: MonteCarloJob, nominal: dict, eject: str | None, manifest
         "aoa_at_ejection": aoa,
         "sensitivity": st.sensitivity(inputs, outputs) if inputs else {"reason": "no dispersed factors"},
         "dispersions": job.plan.describe(),
+        "design_loads": loads.design_load_stats(df, job.comp.event_names, ok),
     }
 
 
@@ -609,4 +614,5 @@ def report(s: dict) -> str:
             lines.append(f"The factors with the largest effect on the {label} are {top}.")
     if s["n_failed"]:
         lines.append("Failed samples: " + "; ".join(f"{k}: {v}" for k, v in s["failures"].items()) + ".")
+    lines += loads.markdown(s.get("design_loads"))
     return "\n".join(lines) + "\n"

@@ -152,7 +152,36 @@ def montecarlo_plots(df, summary: dict, out: Path) -> list[Path]:
     ax.set_ylabel("samples")
     ax.grid(alpha=0.3)
     paths.append(save(fig, out / "aoa_ejection.png"))
+    paths.append(design_load_histogram(df, summary, out / "design_loads.png"))
     return paths
+
+
+def design_load_histogram(df, summary: dict, path: Path) -> Path:
+    """Histogram of each opening's peak pull (kN) with its P99 and the upper confidence bound on it."""
+    plt = _plt()
+    ev = (summary.get("design_loads") or {}).get("events") or {}
+    fig, axes = plt.subplots(1, max(len(ev), 1), figsize=(4.5 * max(len(ev), 1), 3.5), squeeze=False)
+    if not ev:
+        axes[0, 0].set_title("Design loads: no opening event")
+    ok = (df["status"] == "ok").to_numpy()
+    for ax, (name, d) in zip(axes[0], ev.items()):
+        f = df[f"{name}_peak_force_n"].to_numpy(dtype=float)[ok] / 1000.0
+        f = f[np.isfinite(f)]
+        ax.hist(f, bins=min(40, max(5, f.size // 10)), edgecolor="k")
+        p99, ub = d["opening_peak_n"]["p99"], d["opening_peak_n"]["p99_upper95"]
+        if p99 is not None:
+            ax.axvline(p99 / 1000.0, color="C3", lw=1, label=f"P99 {p99 / 1000:.1f} kN")
+        if ub is not None:
+            ax.axvline(ub / 1000.0, color="C1", lw=1, ls="--", label=f"P99, 95 % bound {ub / 1000:.1f} kN")
+        if p99 is not None or ub is not None:
+            ax.legend(fontsize=7)
+        ck = d["opening_load_factor"]["mean"]
+        ax.set_title(f"{name}: opening peak" + (f", mean C_k {ck:.2f}" if ck is not None else ""), fontsize=9)
+        ax.set_xlabel("peak canopy pull (kN)")
+        ax.set_ylabel("samples")
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return save(fig, path)
 
 
 def diagnosis_plots(frames: dict, channels: list[str], out: Path) -> list[Path]:
