@@ -109,6 +109,8 @@ def opening(pc, cs, t):
         return 0.0, 0.0, 0.0
     f0 = cs[L.CS_FROM]
     f1 = cs[L.CS_TO]
+    if t < cs[L.CS_T0]:
+        return f0, f0, 0.0  # an elastic canopy before line stretch (CS_T0 = inf)
     model = pc[L.C_INFL_MODEL]
     tf = fill_time(pc, cs)
     if model != L.INFL_INSTANT and tf > 0.0:

@@ -33,6 +33,7 @@ from . import layout as L
 from .aerodynamics import apparent_mass, drag_area, enclosed_volume, opening, payload_aero, viscosity
 from .atmosphere import air
 from .pitot import pitot_reading
+from .riser import elastic_loads
 from .wind import gust_and_rate, mean_wind, mean_wind_gradient, wind_ned
 
 R_EARTH_M = 6371008.8  # mean Earth radius (IUGG) for the inverse-square gravity law
@@ -225,8 +226,8 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     cam = np.zeros((nc, 2 * L.N_ALPHA))  # alpha (about the canopy centre) and d(alpha)/dt
     deployed = np.zeros(nc, dtype=np.bool_)
     for i in range(nc):
-        if cs[i, L.CS_DEPLOYED] == 0.0:
-            continue
+        if cs[i, L.CS_DEPLOYED] == 0.0 or chutes[i, L.C_RISER] == L.RISER_ELASTIC:
+            continue  # an elastic canopy is its own body (riser.elastic_loads)
         pc = chutes[i]
         l_cp = pc[L.C_OFFSET]
         # the canopy point r_i = (-l, 0, 0): its altitude and climb rate
@@ -305,6 +306,15 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
         cam[i, :L.N_ALPHA] = am
         cam[i, L.N_ALPHA:] = dam
         deployed[i] = True
+    # elastic risers: the line forces at their attachment points, and the canopies' own equations
+    fl = np.zeros(3)
+    if y.shape[0] > L.N_STATE:
+        fl, ml = elastic_loads(t, y, dy, par, chutes, cs, rt, atm, wmodel, wtab, gst, rm)
+        r0 += fl[0]
+        r1 += fl[1]
+        r2 += fl[2]
+        r4 += ml[1]
+        r5 += ml[2]
     a_uu, a_vv, a_vr, a_wq, a_rr = ac[L.AC_UU], ac[L.AC_VV], ac[L.AC_VR], ac[L.AC_WQ], ac[L.AC_RR]
     du = r0 / (m + a_uu)
     dp = r3 / ixx
@@ -334,9 +344,9 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     aux[L.A_ACCEL] = math.sqrt(ax * ax + ay * ay + az * az)
     # canopy pull on the payload: aerodynamic force minus the rate of the canopy's fluid momentum,
     # -(dP_i/dt + Omega x P_i) with P_i = (a11 c0, a33 c1 + a26 r, a33 c2 - a26 q)
-    sx = 0.0
-    sy = 0.0
-    sz = 0.0
+    sx = fl[0]  # the elastic lines' tension at the payload
+    sy = fl[1]
+    sz = fl[2]
     for i in range(nc):
         if not deployed[i]:
             continue
@@ -423,8 +433,8 @@ def opening_impulse(t, y, par, chutes, cs, cs_before, rt, atm, wmodel, wtab, gta
     a_plus = np.zeros(L.N_AC)
     a_minus = np.zeros(L.N_AC)
     for c in range(chutes.shape[0]):
-        if cs[c, L.CS_DEPLOYED] == 0.0:
-            continue
+        if cs[c, L.CS_DEPLOYED] == 0.0 or chutes[c, L.C_RISER] == L.RISER_ELASTIC:
+            continue  # an elastic canopy's air mass is on its own body (riser_events.on_line_stretch)
         am_after, _ = apparent_mass(chutes[c], cs[c], t, rho, 0.0)
         transfer_to_cm(am_after, chutes[c, L.C_OFFSET], a_plus)
         if cs_before[c, L.CS_DEPLOYED] == 0.0:

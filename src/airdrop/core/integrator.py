@@ -44,6 +44,8 @@ from .sequence import (
     shift_centre_of_mass,
     start_fills,
 )
+from .riser import n_state
+from .riser_events import line_stretch_root, on_deploy, on_line_stretch, track_loads
 from .steppers import NY, dense, eval_rhs, trial_step
 
 # step-size control (Hairer, Norsett & Wanner I, sec. II.4; named as in scipy's integrate/_ivp/rk.py)
@@ -196,6 +198,8 @@ def _fire_due_events(t, y, k1, aux, model, ev_int, deploy, release, es, etol, ev
         qbar_ls = aux[L.A_QBAR]
         apply_actions(e, t, par, chutes, cs, rt, deploy, release, n_chutes)
         cds, t_fill = start_fills(e, t, aux, par, chutes, cs, cs_before, n_chutes)
+        if y.shape[0] > L.N_STATE:
+            on_deploy(e, t, y, chutes, cs, cs_before)
         shift_centre_of_mass(e, y, par, chutes, rt, n_chutes)
         impulse = opening_impulse(t, y, par, chutes, cs, cs_before, rt, model[4], model[5], model[6], model[7])
         eval_rhs(t, y, k1, aux, model)
@@ -260,7 +264,7 @@ def _sample_outputs(t, hh, stiff, y, k1, ks, k7, ynew, closed_end, t_out, i_out,
 def _accept(y, k1, ynew, k7):
     """Take the step: the new state (quaternion renormalised) and its derivative (FSAL)."""
     qn = math.sqrt(ynew[L.Y_Q0] ** 2 + ynew[L.Y_Q1] ** 2 + ynew[L.Y_Q2] ** 2 + ynew[L.Y_Q3] ** 2)
-    for i in range(NY):
+    for i in range(y.shape[0]):
         y[i] = ynew[i]
         k1[i] = k7[i]
     for i in range(L.Y_Q0, L.Y_Q3 + 1):
@@ -270,7 +274,7 @@ def _accept(y, k1, ynew, k7):
 @njit(cache=True, error_model="numpy")
 def _health(y, opts):
     """Status code for a diverged or runaway state, or -1 when the state is sound."""
-    for i in range(NY):
+    for i in range(y.shape[0]):
         if not math.isfinite(y[i]):
             return L.STATUS_NAN
     rate = math.sqrt(y[L.Y_P] ** 2 + y[L.Y_Q] ** 2 + y[L.Y_R] ** 2)
@@ -399,20 +403,23 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     summary[:] = np.nan
     ground = par[L.G_GROUND_ALT]
 
-    y = initial_state(par)
+    ny = n_state(chutes)  # 13 body states and a block per elastic canopy (core/riser.py)
+    y = np.zeros(ny)
+    y[:L.N_STATE] = initial_state(par)[:L.N_STATE]
+    elastic = ny > L.N_STATE
     t = 0.0
     aux = np.zeros(L.N_AUX)  # diagnostics at (t, y)
     aux_new = np.zeros(L.N_AUX)  # diagnostics at the end of the trial step
-    k1 = np.zeros(NY)
-    k7 = np.zeros(NY)
-    ynew = np.zeros(NY)
-    yi = np.zeros(NY)  # a state on the dense output
-    dy_scratch = np.zeros(NY)
+    k1 = np.zeros(ny)
+    k7 = np.zeros(ny)
+    ynew = np.zeros(ny)
+    yi = np.zeros(ny)  # a state on the dense output
+    dy_scratch = np.zeros(ny)
     aux_scratch = np.zeros(L.N_AUX)
-    probes = np.zeros((N_PROBE - 1, NY))
+    probes = np.zeros((N_PROBE - 1, ny))
     probe_aux = np.zeros((N_PROBE - 1, L.N_AUX))
-    ks = np.zeros((6, NY))
-    jac = np.zeros((NY, NY))
+    ks = np.zeros((6, ny))
+    jac = np.zeros((ny, ny))
     stage_scratch = np.zeros(L.N_SUMMARY)
     eval_rhs(t, y, k1, aux, model)
     for e in range(n_ev):
@@ -480,7 +487,15 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
         t_root, root, n = find_root(t, hh, stiff, y, k1, ks, k7, ynew, aux_new, g_land_prev, ground, ev_int, es,
                                      etol, probes, probe_aux, yi, dy_scratch, aux_scratch, model)
         n_rhs += n
-        if root != ROOT_NONE:
+        ls_chute = -1
+        if elastic:
+            t_ls, ls_chute = line_stretch_root(t, hh, stiff, y, k1, ks, k7, ynew, chutes, cs, etol, yi)
+            if ls_chute >= 0 and (root == ROOT_NONE or t_ls < t_root):
+                root = ROOT_NONE
+                t_root = t_ls
+            else:
+                ls_chute = -1
+        if root != ROOT_NONE or ls_chute >= 0:
             hr = t_root - t
             if hr > TINY_STEP:
                 _, _, n = trial_step(stiff, t, y, hr, t + hr, k1, ynew, k7, aux_new, rtol, atol, model, ks, jac)
@@ -513,6 +528,12 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
             stiff_steps += 1
         if method == 0:
             h = _update_stiffness(sw, hh, h, stiffness)
+        if ls_chute >= 0:
+            # line stretch: the canopy starts to fill and the lines pull; the derivative just past it
+            on_line_stretch(ls_chute, t, y, par, chutes, cs, atm, wmodel, wtab, gtab, evrec)
+            hit_break = True  # evaluated afresh below, and the explicit method again
+        if elastic:
+            track_loads(t, y, chutes, cs, rt, evrec)
         if hit_break:
             # a known discontinuity (end of inflation, a timer): the derivative just past it
             eval_rhs(t, y, k1, aux, model)
@@ -543,7 +564,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     summary[L.S_RHS] = n_rhs
     summary[L.S_LAST_TIME] = t
     summary[L.S_LAST_ALT] = -y[L.Y_DOWN]
-    summary[L.S_STATE:L.S_STATE + NY] = y
+    summary[L.S_STATE:L.S_STATE + L.N_STATE] = y[:L.N_STATE]
     summary[L.S_STIFF_STEPS] = stiff_steps
     return n_rec
 

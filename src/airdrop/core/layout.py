@@ -117,7 +117,30 @@ C_VOLUME = 22  # enclosed volume of the open canopy, m3 (NaN: the hemisphere of 
 C_FILL_N = 23  # canopy fill constant n, - (Knacke 1992, ch. 5)
 C_OVER_PEAK = 24  # drag-area overshoot: peak K of the drag-area ratio during filling, - (1: none)
 C_OVER_AT = 25  # time of the peak as a fraction of the fill time, - (1: at full inflation)
-N_CHUTE = 26
+# riser model (core/riser.py): rigid (the canopy is part of the body) or elastic (its own point mass)
+C_RISER = 26  # RISER_RIGID | RISER_ELASTIC
+C_RISER_STATE = 27  # index of the canopy's first state slot (RS_* offsets), -1 for a rigid riser
+C_RISER_LENGTH = 28  # unstretched riser + suspension-line length L0, m
+C_RISER_ATTACH = 29  # attachment point's distance behind the payload's centre of mass along -x, m
+C_RISER_K = 30  # line stiffness, N/m
+C_RISER_ZETA = 31  # damping ratio on the reduced mass of canopy and payload, -
+C_CANOPY_MASS = 32  # canopy + lines mass, kg
+C_EJECT_SPEED = 33  # speed of the pack away from the attachment point at deployment (backwards), m/s
+C_PACK_CDS = 34  # drag area of the pack (bag, pilot chute) before line stretch, m2
+N_CHUTE = 35
+
+RISER_RIGID = 0
+RISER_ELASTIC = 1
+# --- elastic canopy state block (after the 13 body states, one block per elastic canopy) -------
+RS_N = 0  # canopy position NED, m
+RS_E = 1
+RS_D = 2
+RS_VN = 3  # canopy velocity NED (ground-relative), m/s
+RS_VE = 4
+RS_VD = 5
+RS_WORK = 6  # work done on the canopy by its drag and gravity since deployment, J
+RS_DISS = 7  # energy dissipated: line damping and the entrainment of added mass, J
+N_RISER_STATE = 8
 
 # model codes stored in the parachute block
 INFL_INSTANT = 0  # C_INFL_MODEL
@@ -184,7 +207,16 @@ CS_FROM = 2  # opening ratio at the start of the transition
 CS_TO = 3  # target opening ratio (reef ratio or 1)
 CS_TSEP = 4  # separation time for unloading (NaN: none)
 CS_FILL = 5  # fill time of the current transition, s (set when it starts: power law or filling distance)
-N_CS = 6
+# elastic riser (core/riser.py, core/riser_events.py)
+CS_LS = 6  # line-stretch time, s (NaN: lines slack since deployment, or rigid)
+CS_EVENT = 7  # event that deployed the canopy
+CS_SNATCH = 8  # snatch peak: first maximum of the line tension after line stretch, N
+CS_T_SNATCH = 9  # its time, s
+CS_PHASE = 10  # 0 slack, 1 tension rising after line stretch, 2 past the snatch peak
+CS_TPREV = 11  # line tension at the last step end, N
+CS_OPEN = 12  # opening peak: largest tension after the snatch peak, N
+CS_T_OPEN = 13  # its time, s
+N_CS = 14
 
 # --- runtime mass properties ``rt`` -------------------------------------------------------------
 RT_MASS = 0  # kg
@@ -228,6 +260,8 @@ EVREC_NAMES = (
     # deploy), steady drag area of the canopies the event opens or reefs, the peak canopy pull from the
     # event to the next one and its time, and the fill time the event started
     "qbar_ls_pa", "drag_area_m2", "peak_force_n", "t_peak_force_s", "fill_time_s",
+    # elastic riser: line stretch, snatch peak and opening peak of the line tension (NaN: rigid)
+    "t_line_stretch_s", "snatch_n", "t_snatch_s", "opening_n", "t_opening_s",
 )
 N_EVREC = len(EVREC_NAMES)
 R_FIRED = EVREC_NAMES.index("fired")
@@ -247,6 +281,11 @@ R_CDS = EVREC_NAMES.index("drag_area_m2")  # sum of cd S0 r_target over the cano
 R_PEAK_FORCE = EVREC_NAMES.index("peak_force_n")  # peak canopy pull from this event to the next, N
 R_T_PEAK_FORCE = EVREC_NAMES.index("t_peak_force_s")  # its time, s
 R_FILL = EVREC_NAMES.index("fill_time_s")  # longest fill time started by this event, s (0: instant)
+R_T_LS = EVREC_NAMES.index("t_line_stretch_s")
+R_SNATCH = EVREC_NAMES.index("snatch_n")
+R_T_SNATCH = EVREC_NAMES.index("t_snatch_s")
+R_OPENING = EVREC_NAMES.index("opening_n")
+R_T_OPENING = EVREC_NAMES.index("t_opening_s")
 
 # --- summary vector -----------------------------------------------------------------------------
 S_STATUS = 0

@@ -44,7 +44,7 @@ D52, D53, D54 = 127303824393 / 49829197408, -318862633887 / 49829197408, 7019802
 D62, D63, D64 = -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844
 D72, D73, D74 = 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423
 
-NY = L.N_STATE
+NY = L.N_STATE  # the body's states; an elastic canopy adds a block (core/riser.py): loops use y.shape[0]
 RHS_PER_DP5 = 7
 RHS_PER_ROS2 = 16
 GAMMA_ROS2 = 1.0 + 1.0 / math.sqrt(2.0)
@@ -65,35 +65,35 @@ def dp_step(t, y, h, t_end, k1, ynew, k7, aux, rtol, atol, model, ks):
     Returns the RMS error norm and Hairer's stiffness indicator h |lambda| ~ h ||k7 - k6|| / ||y7 - y6||
     (both in the error-weighted norm)."""
     k2, k3, k4, k5, k6, yt = ks[0], ks[1], ks[2], ks[3], ks[4], ks[5]
-    for i in range(NY):
+    for i in range(y.shape[0]):
         yt[i] = y[i] + h * A21 * k1[i]
     eval_rhs(t + C2 * h, yt, k2, aux, model)
-    for i in range(NY):
+    for i in range(y.shape[0]):
         yt[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i])
     eval_rhs(t + C3 * h, yt, k3, aux, model)
-    for i in range(NY):
+    for i in range(y.shape[0]):
         yt[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
     eval_rhs(t + C4 * h, yt, k4, aux, model)
-    for i in range(NY):
+    for i in range(y.shape[0]):
         yt[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
     eval_rhs(t + C5 * h, yt, k5, aux, model)
-    for i in range(NY):
+    for i in range(y.shape[0]):
         yt[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
     eval_rhs(t_end, yt, k6, aux, model)
-    for i in range(NY):
+    for i in range(y.shape[0]):
         ynew[i] = y[i] + h * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i])
     eval_rhs(t_end, ynew, k7, aux, model)
     s = 0.0
     num = 0.0
     den = 0.0
-    for i in range(NY):
+    for i in range(y.shape[0]):
         e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
         sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
         s += (e / sc) ** 2
         num += ((k7[i] - k6[i]) / sc) ** 2  # scaled like the error, so no component dominates by its units
         den += ((ynew[i] - yt[i]) / sc) ** 2
     stiffness = h * math.sqrt(num / den) if den > 0.0 else 0.0
-    return math.sqrt(s / NY), stiffness
+    return math.sqrt(s / y.shape[0]), stiffness
 
 
 @njit(cache=True, error_model="numpy")
@@ -101,33 +101,33 @@ def ros2_step(t, y, h, t_end, k1, ynew, k7, aux, rtol, atol, model, jac, ks):
     """One ROS2 step (W = I - gamma h J, J by forward differences); returns the RMS error norm."""
     ytmp = ks[0]
     ftmp = ks[1]
-    for j in range(NY):
+    for j in range(y.shape[0]):
         d = 1e-7 * max(abs(y[j]), 1e-2)
-        for i in range(NY):
+        for i in range(y.shape[0]):
             ytmp[i] = y[i]
         ytmp[j] += d
         eval_rhs(t, ytmp, ftmp, aux, model)
-        for i in range(NY):
+        for i in range(y.shape[0]):
             jac[i, j] = (ftmp[i] - k1[i]) / d
     w = -GAMMA_ROS2 * h * jac
-    for i in range(NY):
+    for i in range(y.shape[0]):
         w[i, i] += 1.0
     s1 = np.linalg.solve(w, k1)
-    for i in range(NY):
+    for i in range(y.shape[0]):
         ytmp[i] = y[i] + h * s1[i]
     eval_rhs(t_end, ytmp, ftmp, aux, model)
-    for i in range(NY):
+    for i in range(y.shape[0]):
         ftmp[i] -= 2.0 * s1[i]
     s2 = np.linalg.solve(w, ftmp)
-    for i in range(NY):
+    for i in range(y.shape[0]):
         ynew[i] = y[i] + h * (1.5 * s1[i] + 0.5 * s2[i])
     eval_rhs(t_end, ynew, k7, aux, model)
     s = 0.0
-    for i in range(NY):
+    for i in range(y.shape[0]):
         e = 0.5 * h * (s1[i] + s2[i])
         sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
         s += (e / sc) ** 2
-    return math.sqrt(s / NY)
+    return math.sqrt(s / y.shape[0])
 
 
 @njit(cache=True, error_model="numpy")
@@ -150,7 +150,7 @@ def dense(stiff, y0, k1, ks, k7, y1, h, th, out):
         h10 = th3 - 2 * th2 + th
         h01 = -2 * th3 + 3 * th2
         h11 = th3 - th2
-        for i in range(NY):
+        for i in range(y0.shape[0]):
             out[i] = h00 * y0[i] + h10 * h * k1[i] + h01 * y1[i] + h11 * h * k7[i]
         return
     th2 = th * th
@@ -163,5 +163,5 @@ def dense(stiff, y0, k1, ks, k7, y1, h, th, out):
     b6 = D62 * th2 + D63 * th3 + D64 * th4
     b7 = D72 * th2 + D73 * th3 + D74 * th4
     k3, k4, k5, k6 = ks[1], ks[2], ks[3], ks[4]
-    for i in range(NY):
+    for i in range(y0.shape[0]):
         out[i] = y0[i] + h * (b1 * k1[i] + b3 * k3[i] + b4 * k4[i] + b5 * k5[i] + b6 * k6[i] + b7 * k7[i])

@@ -234,6 +234,7 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
     for k, slot in enumerate((L.G_REL_P, L.G_REL_Q, L.G_REL_R)):
         put(f"release.rates_dps.{k}", slot, rel.rates_dps[k])
 
+    n_state = L.N_STATE
     for i, c in enumerate(s.parachutes):
         b = L.chute_base(i)
         pre = f"parachutes.{c.name}."
@@ -264,6 +265,7 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
         put(pre + "drag_law.mach2", b + L.C_CD_MACH2, c.drag_law.mach2)
         put(pre + "drag_law.reynolds_slope", b + L.C_CD_RE, c.drag_law.reynolds_slope)
         p[b + L.C_FK] = 1.0 if am.froude_krylov else 0.0
+        n_state = _compile_riser(c, b, p, put, pre, n_state)
         p[b + L.C_VOLUME] = np.nan
         if am.enclosed_volume_m3 is not None:
             put(pre + "apparent_mass.enclosed_volume_m3", b + L.C_VOLUME, am.enclosed_volume_m3)
@@ -427,6 +429,38 @@ def events_list(comp: Compiled, ev: np.ndarray) -> list[dict]:
     return out
 
 
+def _compile_riser(c, b: int, p: np.ndarray, put, pre: str, n_state: int) -> int:
+    """Riser slots of one parachute; an elastic riser gets the next state block. Returns the state length."""
+    r = c.riser
+    p[b + L.C_RISER_STATE] = -1.0
+    if r.model == "rigid":
+        p[b + L.C_RISER] = L.RISER_RIGID
+        return n_state
+    p[b + L.C_RISER] = L.RISER_ELASTIC
+    p[b + L.C_RISER_STATE] = n_state
+    length = r.length_m if r.length_m is not None else c.offset_m - r.attach_offset_m
+    if not length > 0.0:
+        raise InputError(f"{pre}riser.length_m: the riser needs a positive length (offset_m {c.offset_m} m minus "
+                         f"attach_offset_m {r.attach_offset_m} m is {length} m); give length_m")
+    if r.stiffness_n_per_m is not None:
+        k = r.stiffness_n_per_m
+    elif r.ea_n is not None:
+        k = r.ea_n / length  # k = EA / L0
+    else:
+        k = r.rated_load_n / (r.strain_at_rated * length)  # k = F_rated / (strain L0)
+    eject = r.ejection_speed_mps
+    if eject is None:
+        eject = length / r.deployment_time_s if r.deployment_time_s is not None else 0.0
+    put(pre + "riser.length_m", b + L.C_RISER_LENGTH, length)
+    put(pre + "riser.attach_offset_m", b + L.C_RISER_ATTACH, r.attach_offset_m)
+    put(pre + "riser.stiffness_n_per_m", b + L.C_RISER_K, k)
+    put(pre + "riser.damping_ratio", b + L.C_RISER_ZETA, r.damping_ratio)
+    put(pre + "riser.canopy_mass_kg", b + L.C_CANOPY_MASS, r.canopy_mass_kg)
+    put(pre + "riser.ejection_speed_mps", b + L.C_EJECT_SPEED, eject)
+    put(pre + "riser.pack_drag_area_m2", b + L.C_PACK_CDS, r.pack_drag_area_m2)
+    return n_state + L.N_RISER_STATE
+
+
 def opening_load_factor(peak_force_n, qbar_ls_pa, drag_area_m2):
     """Opening-load factor C_k = F_peak / (q_ls (C_D S)), -: the peak pull over the steady drag force at the
     dynamic pressure of line stretch (Knacke 1992, ch. 5, opening-force coefficient C_x). NaN where the event
@@ -444,12 +478,20 @@ def design_loads(rec: np.ndarray) -> dict | None:
     its time); the snatch peak needs a riser model with line stretch and is None with the rigid riser."""
     if not rec[L.R_CDS] > 0.0:
         return None
-    peak = float(rec[L.R_PEAK_FORCE])
+    peak, t_peak = float(rec[L.R_PEAK_FORCE]), float(rec[L.R_T_PEAK_FORCE])
+    snatch = t_snatch = t_ls = None
+    if np.isfinite(rec[L.R_SNATCH]):
+        # elastic riser: the first maximum of the line tension after line stretch, then the opening peak
+        snatch, t_snatch, t_ls = float(rec[L.R_SNATCH]), float(rec[L.R_T_SNATCH]), float(rec[L.R_T_LS])
+        if np.isfinite(rec[L.R_OPENING]):
+            peak, t_peak = float(rec[L.R_OPENING]), float(rec[L.R_T_OPENING])
     ck = opening_load_factor(peak, rec[L.R_QBAR_LS], rec[L.R_CDS])
-    return {"snatch_peak_n": None, "snatch_time_s": None, "opening_peak_n": peak,
-            "opening_peak_time_s": float(rec[L.R_T_PEAK_FORCE]), "qbar_ls_pa": float(rec[L.R_QBAR_LS]),
+    ck_s = opening_load_factor(snatch, rec[L.R_QBAR_LS], rec[L.R_CDS]) if snatch is not None else np.nan
+    return {"line_stretch_time_s": t_ls, "snatch_peak_n": snatch, "snatch_time_s": t_snatch, "opening_peak_n": peak,
+            "opening_peak_time_s": t_peak, "qbar_ls_pa": float(rec[L.R_QBAR_LS]),
             "drag_area_m2": float(rec[L.R_CDS]), "fill_time_s": float(rec[L.R_FILL]),
-            "opening_load_factor": None if np.isnan(ck) else ck}
+            "opening_load_factor": None if np.isnan(ck) else ck,
+            "snatch_load_factor": None if np.isnan(ck_s) else float(ck_s)}
 
 
 def flight_summary(comp: Compiled, flight: Flight) -> dict:

@@ -285,6 +285,49 @@ class DragLaw(Strict):
     reynolds_slope: float = 0.0
 
 
+class RigidRiser(Strict):
+    """The paper's model: the canopy is part of the rigid body, ``offset_m`` behind its centre of mass."""
+
+    model: Literal["rigid"] = "rigid"
+
+
+class ElasticRiser(Strict):
+    """The canopy as its own point mass on lines that are slack until line stretch, then a spring-damper.
+
+    Stiffness: ``stiffness_n_per_m``, or ``ea_n`` (k = EA / L0), or ``rated_load_n`` with
+    ``strain_at_rated`` (k = F / (strain L0)). Deployment: the pack leaves the attachment point at
+    ``ejection_speed_mps`` backwards along the payload axis, or, with ``deployment_time_s``, at L0 / t_dep
+    (the bag strips the lines in that time if nothing else acts); ``pack_drag_area_m2`` drags it back."""
+
+    model: Literal["elastic"]
+    canopy_mass_kg: PositiveFloat
+    length_m: PositiveFloat | None = None  # unstretched riser + lines; default offset_m - attach_offset_m
+    attach_offset_m: NonNegFloat = 0.0
+    stiffness_n_per_m: PositiveFloat | None = None
+    ea_n: PositiveFloat | None = None
+    rated_load_n: PositiveFloat | None = None
+    strain_at_rated: Annotated[float, Field(gt=0.0, le=1.0)] | None = None
+    damping_ratio: NonNegFloat = 0.1
+    ejection_speed_mps: NonNegFloat | None = None
+    deployment_time_s: PositiveFloat | None = None
+    pack_drag_area_m2: NonNegFloat = 0.0
+
+    @model_validator(mode="after")
+    def _one_stiffness(self):
+        given = [self.stiffness_n_per_m is not None, self.ea_n is not None,
+                 self.rated_load_n is not None or self.strain_at_rated is not None]
+        if sum(given) != 1:
+            raise ValueError("give exactly one of stiffness_n_per_m, ea_n, or rated_load_n with strain_at_rated")
+        if given[2] and (self.rated_load_n is None or self.strain_at_rated is None):
+            raise ValueError("rated_load_n and strain_at_rated go together")
+        if self.ejection_speed_mps is not None and self.deployment_time_s is not None:
+            raise ValueError("give ejection_speed_mps or deployment_time_s, not both")
+        return self
+
+
+Riser = Annotated[Union[RigidRiser, ElasticRiser], Field(discriminator="model")]
+
+
 class Parachute(Strict):
     name: str
     cd: PositiveFloat
@@ -294,6 +337,7 @@ class Parachute(Strict):
     unloading: Unloading = Field(default_factory=Unloading)
     apparent_mass: ApparentMass = Field(default_factory=ApparentMass)
     drag_law: DragLaw = Field(default_factory=DragLaw)
+    riser: Riser = Field(default_factory=RigidRiser)
 
 
 # ----------------------------------------------------------------------------- sequence

@@ -1,0 +1,203 @@
+"""Elastic riser: the canopy as its own point mass, tied to the payload by lines that are slack until line
+stretch and then act as a spring-damper (docs/model.md, "Elastic riser").
+
+The canopy (with its lines and pack) is a point mass m_c at x_c (NED) with velocity v_c; a point mass is
+enough for the axial loads of deployment and opening because the lines' tension acts along the line
+through the canopy's centre, and the canopy's own rotation about that point adds no axial load (its
+attitude follows its relative wind). The canopy's air mass is its axial apparent mass alpha11 (the
+canopy law of ``aerodynamics.apparent_mass``, growing with the opening) applied to its air-relative
+velocity v_r = v_c - W:
+
+    d/dt [m_c v_c + alpha11 v_r] = D + m_c g + F_line,
+    (m_c + alpha11) dv_c/dt = D + m_c g + F_line - (d alpha11/dt) v_r + alpha11 dW/dt,
+
+with D = -1/2 rho |v_r| (C_D S)(t) v_r (the pack's drag area before line stretch). The lines run from the
+attachment point x_a = x_C + R (-l_a, 0, 0) on the payload to the canopy: d = x_c - x_a, elongation
+e = |d| - L0, rate de/dt = d.(v_c - v_a)/|d|. Slack (e <= 0): no force. Taut: tension
+T = max(k e + c de/dt, 0), c = 2 zeta sqrt(k m_red) with m_red = m_c m_p / (m_c + m_p) (the lines cannot
+push), F_line = -T d/|d| on the canopy and +T d/|d| on the payload at x_a.
+
+Energy (still air): with E = T_payload + 1/2 (m_c + alpha11) |v_c|^2 + 1/2 k max(e, 0)^2, the equations
+give dE/dt = P_drag,c + P_grav,c + P_payload - Pdiss with Pdiss = (T - k e) de/dt (taut) +
+1/2 (d alpha11/dt) |v_r|^2 (the inelastic entrainment of air); the state block integrates the canopy's
+work (``RS_WORK``) and the dissipated energy (``RS_DISS``) so the balance can be checked to the
+integration tolerance (tests/test_elastic_riser.py).
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from . import layout as L
+from .aerodynamics import apparent_mass, drag_area, viscosity
+from .atmosphere import air
+from .wind import mean_wind_gradient
+
+
+@njit(cache=True, error_model="numpy")
+def n_state(chutes):
+    """Length of the state vector: the 13 body states and one ``RS_*`` block per elastic canopy."""
+    n = L.N_STATE
+    for c in range(chutes.shape[0]):
+        if chutes[c, L.C_RISER] == L.RISER_ELASTIC:
+            n += L.N_RISER_STATE
+    return n
+
+
+@njit(cache=True, error_model="numpy")
+def damping(pc, payload_mass):
+    """Line damping coefficient c = 2 zeta sqrt(k m_red), N s/m."""
+    mc = pc[L.C_CANOPY_MASS]
+    m_red = mc * payload_mass / (mc + payload_mass)
+    return 2.0 * pc[L.C_RISER_ZETA] * math.sqrt(pc[L.C_RISER_K] * m_red)
+
+
+@njit(cache=True, error_model="numpy")
+def attachment(y, rm, la):
+    """Position and velocity (NED) of the attachment point (-la, 0, 0) on the payload."""
+    xa = np.empty(3)
+    va = np.empty(3)
+    u, v, w = y[L.Y_U], y[L.Y_V], y[L.Y_W]
+    vb1 = v - la * y[L.Y_R]
+    vb2 = w + la * y[L.Y_Q]
+    for i in range(3):
+        xa[i] = y[L.Y_NORTH + i] - la * rm[i, 0]
+        va[i] = rm[i, 0] * u + rm[i, 1] * vb1 + rm[i, 2] * vb2
+    return xa, va
+
+
+@njit(cache=True, error_model="numpy")
+def line_state(y, rm, pc, payload_mass):
+    """Line geometry and tension of one elastic canopy.
+
+    Returns (unit vector from the attachment to the canopy (3, NED), elongation e m, de/dt m/s,
+    tension T N)."""
+    b = int(pc[L.C_RISER_STATE])
+    xa, va = attachment(y, rm, pc[L.C_RISER_ATTACH])
+    d = np.empty(3)
+    dv = np.empty(3)
+    for i in range(3):
+        d[i] = y[b + L.RS_N + i] - xa[i]
+        dv[i] = y[b + L.RS_VN + i] - va[i]
+    dist = math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+    if dist > 0.0:
+        for i in range(3):
+            d[i] /= dist
+    e = dist - pc[L.C_RISER_LENGTH]
+    edot = d[0] * dv[0] + d[1] * dv[1] + d[2] * dv[2]
+    tension = 0.0
+    if e > 0.0:
+        tension = max(pc[L.C_RISER_K] * e + damping(pc, payload_mass) * edot, 0.0)
+    return d, e, edot, tension
+
+
+@njit(cache=True, error_model="numpy")
+def elastic_loads(t, y, dy, par, chutes, cs, rt, atm, wmodel, wtab, gst, rm):
+    """Line forces on the payload and the canopies' derivatives (``RS_*`` slots of ``dy``).
+
+    Parameters
+    ----------
+    gst : numpy.ndarray
+        Gust and gust rate (``wind.gust_and_rate``), uniform in space.
+    rm : numpy.ndarray
+        Body -> NED rotation of the payload.
+
+    Returns
+    -------
+    f_body : numpy.ndarray
+        (3) sum of the line forces on the payload, body axes, N (applied at each attachment point).
+    m_body : numpy.ndarray
+        (3) their moment about the payload's centre of mass, body axes, N m.
+    """
+    f_body = np.zeros(3)
+    m_body = np.zeros(3)
+    m_p = rt[L.RT_MASS]
+    dscale = par[L.G_DENSITY_SCALE]
+    for c in range(chutes.shape[0]):
+        pc = chutes[c]
+        if pc[L.C_RISER] != L.RISER_ELASTIC:
+            continue
+        b = int(pc[L.C_RISER_STATE])
+        for k in range(L.N_RISER_STATE):
+            dy[b + k] = 0.0
+        if cs[c, L.CS_DEPLOYED] == 0.0:
+            continue  # packed or released: the block is frozen
+        d, e, edot, tension = line_state(y, rm, pc, m_p)
+        # force on the payload at the attachment point, toward the canopy
+        fb = np.empty(3)
+        for i in range(3):
+            fb[i] = tension * (rm[0, i] * d[0] + rm[1, i] * d[1] + rm[2, i] * d[2])
+            f_body[i] += fb[i]
+        la = pc[L.C_RISER_ATTACH]
+        m_body[1] += la * fb[2]
+        m_body[2] -= la * fb[1]
+        # the canopy in its own air
+        alt_c = -y[b + L.RS_D]
+        rho, _, t_air, a_snd = air(atm, alt_c, dscale)
+        rho_up, _, _, _ = air(atm, alt_c + 1.0, dscale)
+        hdot = -y[b + L.RS_VD]
+        mn, me, gn, ge = mean_wind_gradient(wmodel, par, wtab, alt_c)
+        wind = np.array([mn + gst[0], me + gst[1], gst[2]])
+        dwind = np.array([gn * hdot + gst[3], ge * hdot + gst[4], gst[5]])
+        vr = np.empty(3)
+        for i in range(3):
+            vr[i] = y[b + L.RS_VN + i] - wind[i]
+        speed = math.sqrt(vr[0] ** 2 + vr[1] ** 2 + vr[2] ** 2)
+        if math.isnan(cs[c, L.CS_LS]):
+            cds = pc[L.C_PACK_CDS]
+        else:
+            d0 = 2.0 * math.sqrt(pc[L.C_AREA] / math.pi)
+            cds = drag_area(pc, cs[c], t, 0.5 * rho * speed * speed, speed / a_snd, rho * speed * d0 / viscosity(t_air))
+        am, dam = apparent_mass(pc, cs[c], t, rho, (rho_up - rho) * hdot)
+        ma = am[L.ALPHA11]
+        dma = dam[L.ALPHA11]
+        g = par[L.G_GRAVITY]
+        if par[L.G_GRAVITY_MODEL] == 1.0:  # dynamics.gravity's inverse-square law
+            k_r = 6371008.8 / (6371008.8 + alt_c)
+            g *= k_r * k_r
+        mc = pc[L.C_CANOPY_MASS]
+        kd = -0.5 * rho * speed * cds
+        p_work = 0.0
+        for i in range(3):
+            drag_i = kd * vr[i]
+            grav_i = mc * g if i == 2 else 0.0
+            f_i = drag_i + grav_i - tension * d[i] - dma * vr[i] + ma * dwind[i]
+            dy[b + L.RS_N + i] = y[b + L.RS_VN + i]
+            dy[b + L.RS_VN + i] = f_i / (mc + ma)
+            p_work += (drag_i + grav_i) * y[b + L.RS_VN + i]
+        dy[b + L.RS_WORK] = p_work
+        p_diss = 0.5 * dma * speed * speed
+        if e > 0.0:
+            p_diss += (tension - pc[L.C_RISER_K] * e) * edot
+        dy[b + L.RS_DISS] = p_diss
+    return f_body, m_body
+
+
+@njit(cache=True, error_model="numpy")
+def line_tension(y, chutes, cs, rt, c):
+    """Line tension of elastic canopy ``c`` at state ``y``, N (0 when not deployed)."""
+    if chutes[c, L.C_RISER] != L.RISER_ELASTIC or cs[c, L.CS_DEPLOYED] == 0.0:
+        return 0.0
+    q = y[L.Y_Q0:L.Y_Q3 + 1]
+    qn = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
+    from_dcm = _dcm(q / qn)
+    _, _, _, tension = line_state(y, from_dcm, chutes[c], rt[L.RT_MASS])
+    return tension
+
+
+@njit(cache=True, error_model="numpy")
+def _dcm(q):
+    """Body -> NED rotation of a unit quaternion (the same as ``dynamics.dcm``, which imports this module)."""
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    r = np.empty((3, 3))
+    r[0, 0] = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
+    r[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
+    r[0, 2] = 2.0 * (q1 * q3 + q0 * q2)
+    r[1, 0] = 2.0 * (q1 * q2 + q0 * q3)
+    r[1, 1] = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
+    r[1, 2] = 2.0 * (q2 * q3 - q0 * q1)
+    r[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
+    r[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
+    r[2, 2] = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
+    return r
