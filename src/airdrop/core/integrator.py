@@ -34,6 +34,8 @@ from . import layout as L
 from .atmosphere import ATM_US76, us76_fill
 from .dynamics import dcm, euler_to_quat, opening_impulse, quat_to_euler
 from .locate import N_PROBE, ROOT_LANDING, ROOT_NONE, find_root, peaks_in_step, track_peaks
+from .riser import n_state
+from .riser_events import line_stretch_root, on_deploy, on_line_stretch, track_loads
 from .sequence import (
     apply_actions,
     arm,
@@ -44,8 +46,6 @@ from .sequence import (
     shift_centre_of_mass,
     start_fills,
 )
-from .riser import n_state
-from .riser_events import line_stretch_root, on_deploy, on_line_stretch, track_loads
 from .steppers import NY, dense, eval_rhs, trial_step
 
 # step-size control (Hairer, Norsett & Wanner I, sec. II.4; named as in scipy's integrate/_ivp/rk.py)
@@ -566,6 +566,8 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     summary[L.S_LAST_ALT] = -y[L.Y_DOWN]
     summary[L.S_STATE:L.S_STATE + L.N_STATE] = y[:L.N_STATE]
     summary[L.S_STIFF_STEPS] = stiff_steps
+    n_rep = min((ny - L.N_STATE) // L.N_RISER_STATE, L.N_RISER_REPORT)
+    summary[L.S_RISER_STATE:L.S_RISER_STATE + n_rep * L.N_RISER_STATE] = y[L.N_STATE:L.N_STATE + n_rep * L.N_RISER_STATE]
     return n_rec
 
 

@@ -305,7 +305,9 @@ S_LAST_TIME = 13
 S_LAST_ALT = 14
 S_STATE = 15  # final state vector (N_STATE values) at the end of the run
 S_STIFF_STEPS = S_STATE + N_STATE  # steps taken by the Rosenbrock method
-N_SUMMARY = S_STIFF_STEPS + 1
+N_RISER_REPORT = 2  # final RS_* blocks of the first elastic canopies kept in the summary
+S_RISER_STATE = S_STIFF_STEPS + 1  # N_RISER_REPORT blocks of N_RISER_STATE values (NaN: none)
+N_SUMMARY = S_RISER_STATE + N_RISER_REPORT * N_RISER_STATE
 
 STATUS_LANDED = 0
 STATUS_STEP_CAP = 1

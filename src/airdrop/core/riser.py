@@ -14,7 +14,7 @@ velocity v_r = v_c - W:
 with D = -1/2 rho |v_r| (C_D S)(t) v_r (the pack's drag area before line stretch). The lines run from the
 attachment point x_a = x_C + R (-l_a, 0, 0) on the payload to the canopy: d = x_c - x_a, elongation
 e = |d| - L0, rate de/dt = d.(v_c - v_a)/|d|. Slack (e <= 0): no force. Taut: tension
-T = max(k e + c de/dt, 0), c = 2 zeta sqrt(k m_red) with m_red = m_c m_p / (m_c + m_p) (the lines cannot
+T = max(k e + c min(e / e_r, 1) de/dt, 0), c = 2 zeta sqrt(k m_red), e_r = 1e-3 L0 with m_red = m_c m_p / (m_c + m_p) (the lines cannot
 push), F_line = -T d/|d| on the canopy and +T d/|d| on the payload at x_a.
 
 Energy (still air): with E = T_payload + 1/2 (m_c + alpha11) |v_c|^2 + 1/2 k max(e, 0)^2, the equations
@@ -33,6 +33,8 @@ from . import layout as L
 from .aerodynamics import apparent_mass, drag_area, viscosity
 from .atmosphere import air
 from .wind import mean_wind_gradient
+
+DAMPER_RAMP = 1e-3  # elongation over which the line damper engages, in line lengths
 
 
 @njit(cache=True, error_model="numpy")
@@ -88,7 +90,10 @@ def line_state(y, rm, pc, payload_mass):
     edot = d[0] * dv[0] + d[1] * dv[1] + d[2] * dv[2]
     tension = 0.0
     if e > 0.0:
-        tension = max(pc[L.C_RISER_K] * e + damping(pc, payload_mass) * edot, 0.0)
+        # the damper engages over the first DAMPER_RAMP L0 of stretch, so the force is continuous where the
+        # lines go taut (a Kelvin-Voigt line would jump by c de/dt there, which no step control can follow)
+        ramp = min(e / (DAMPER_RAMP * pc[L.C_RISER_LENGTH]), 1.0)
+        tension = max(pc[L.C_RISER_K] * e + ramp * damping(pc, payload_mass) * edot, 0.0)
     return d, e, edot, tension
 
 
