@@ -25,7 +25,7 @@ import numpy as np
 from ..scenario import set_path
 
 EFFECTS = ("wind", "atmosphere", "drag_coefficient", "drag_law", "apparent_mass", "inflation", "mass",
-           "sensor_lag", "sensor_bias")
+           "sensor_lag", "sensor_bias", "riser_elasticity")
 
 
 @dataclass
@@ -193,6 +193,8 @@ def catalogue(raw: dict, comp, channels: list[str], data_alt: np.ndarray, data_r
             params.append((f"parachutes.{n}.inflation.fill_time_s", 0.02, 20.0, infl["fill_time_s"]))
             params.append((f"parachutes.{n}.inflation.gain", 0.5, 3.0, infl.get("gain", 1.0)))
         out.append(Candidate("inflation", "canopy fill time and opening overshoot", _setter(changes), params))
+        out += [c for c in (_filling_distance(chutes, deployed_in_window), _riser_elasticity(raw, chutes, deployed_in_window))
+                if c is not None]
     m = float(raw["vehicle"]["mass_kg"])
     out.append(Candidate("mass", "payload mass", _setter({}), [("vehicle.mass_kg", m / 3.0, m * 3.0, m)]))
     sensors = raw.get("sensors") or {}
@@ -204,3 +206,50 @@ def catalogue(raw: dict, comp, channels: list[str], data_alt: np.ndarray, data_r
         out.append(Candidate("sensor_bias", f"constant offset of {ch}", _setter({}), [],
                              [(f"sensor.{ch}.bias", -0.5 * span, 0.5 * span, float(cur.get("bias", 0.0)))]))
     return out
+
+
+# ----------------------------------------------------------------------------- issue 12 candidates
+def _filling_distance(chutes: dict, deployed: list[str]) -> Candidate | None:
+    """Inflation by constant filling distance (Knacke 1992, ch. 5): t_f = n D0 / v_ls with an overshoot; fits
+    the fill constant n and the overshoot's peak factor. Start n = 8 (solid textile canopies)."""
+    changes, params = {}, []
+    for n in deployed:
+        infl = chutes[n].get("inflation", {"model": "instant"})
+        if infl.get("model") != "filling_distance":
+            infl = {"model": "filling_distance", "fill_constant_n": 8.0, "exponent": 2.0,
+                    "overshoot": {"peak_factor": 1.2, "peak_at": 0.7}}
+            changes[f"parachutes.{n}.inflation"] = infl
+        over = infl.get("overshoot") or {}
+        params.append((f"parachutes.{n}.inflation.fill_constant_n", 0.5, 40.0, float(infl["fill_constant_n"])))
+        params.append((f"parachutes.{n}.inflation.overshoot.peak_factor", 1.0, 3.0, float(over.get("peak_factor", 1.0))))
+    if not params:
+        return None
+    return Candidate("inflation", "filling-distance inflation with overshoot", _setter(changes), params)
+
+
+def _riser_elasticity(raw: dict, chutes: dict, deployed: list[str]) -> Candidate | None:
+    """Elastic riser on the canopies that open in the data (core/riser.py): snatch at line stretch, then the
+    opening. Fits the line stiffness and damping ratio of each; the canopy mass starts from 0.05 kg per m2 of
+    canopy (a solid nylon canopy with its lines) and the stiffness from a 5 % stretch under the payload's
+    weight, both start values to be replaced by the hardware's when known."""
+    changes, params = {}, []
+    g0 = 9.80665
+    m = float(raw["vehicle"]["mass_kg"])
+    for n in deployed:
+        c = chutes[n]
+        riser = c.get("riser") or {"model": "rigid"}
+        if riser.get("model") != "elastic":
+            length = max(float(c.get("offset_m", 0.0)), 1.0)
+            k0 = m * g0 / (0.05 * length)
+            riser = {"model": "elastic", "canopy_mass_kg": max(0.05 * float(c["area_m2"]), 0.05), "length_m": length,
+                     "stiffness_n_per_m": k0, "damping_ratio": 0.1,
+                     # a pilot-chute-like pack (1 % of the canopy's drag area) ejected at 2 m/s stretches the lines
+                     "pack_drag_area_m2": 0.01 * float(c["cd"]) * float(c["area_m2"]), "ejection_speed_mps": 2.0}
+            changes[f"parachutes.{n}.riser"] = riser
+        k0 = float(riser.get("stiffness_n_per_m") or 1e4)
+        params.append((f"parachutes.{n}.riser.stiffness_n_per_m", k0 / 30.0, k0 * 30.0, k0))
+        params.append((f"parachutes.{n}.riser.damping_ratio", 0.01, 1.0, float(riser.get("damping_ratio", 0.1))))
+    if not params:
+        return None
+    return Candidate("riser_elasticity", "elastic riser: snatch at line stretch, stiffness and damping", _setter(changes),
+                     params)
