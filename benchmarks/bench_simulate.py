@@ -43,6 +43,30 @@ def main():
     print(f"  landing only:                   median {med_n * 1e3:.2f} ms, best {min_n * 1e3:.2f} ms")
     print(f"  throughput: {sim_s / med_n:,.0f} simulated s per wall s (RocketPy parachute flight ~2,565)")
     print(f"airdrop --help: median {statistics.median(help_times):.3f} s (target < 1 s)")
+    elastic_main()
+
+
+def elastic_main():
+    """The paper flight with an elastic main riser (issue 12: target <= 40 ms warm on one core)."""
+    from pathlib import Path
+
+    import yaml
+
+    import airdrop
+    from airdrop.scenario import validate_data
+
+    data = yaml.safe_load((Path(airdrop.__file__).parent / "data" / "paper_airdrop.yaml").read_text())
+    data.pop("dispersions", None)
+    data.pop("correlations", None)
+    main = next(c for c in data["parachutes"] if c["name"] == "main")
+    # plausible: a 200 kg canopy with its lines, rated 1.3 MN at 25 % strain, attached at the tail
+    main["riser"] = {"model": "elastic", "canopy_mass_kg": 200.0, "rated_load_n": 1.3e6, "strain_at_rated": 0.25,
+                     "damping_ratio": 0.1, "attach_offset_m": 3.0, "ejection_speed_mps": 10.0, "pack_drag_area_m2": 5.0}
+    comp = compile_scenario(validate_data(data))
+    f = run_one(comp)
+    med, best = timeit(lambda: run_one(comp, trajectory=True))
+    print(f"paper scenario, elastic main: {int(f.summary[L.S_STEPS])} steps, {int(f.summary[L.S_RHS])} rhs evaluations; "
+          f"median {med * 1e3:.2f} ms, best {best * 1e3:.2f} ms (target <= 40 ms)")
 
 
 if __name__ == "__main__":
