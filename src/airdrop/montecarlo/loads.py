@@ -3,7 +3,8 @@
 For every event that opens or reefs a canopy (a positive steady drag area in some sample) the sample
 table holds the peak canopy pull from the event to the next one (``{event}_peak_force_n``), its time,
 the dynamic pressure at line stretch (``{event}_qbar_ls_pa``) and the steady drag area
-(``{event}_drag_area_m2``). From these: the opening-load factor C_k = F_peak / (q_ls (C_D S)) (Knacke,
+(``{event}_drag_area_m2``); with an elastic riser also the snatch peak (``{event}_snatch_n``, None with a
+rigid riser) and the opening peak after it (``{event}_opening_n``), which then replaces the stage peak. From these: the opening-load factor C_k = F_peak / (q_ls (C_D S)) (Knacke,
 Parachute Recovery Systems Design Manual, 1992, ch. 5) and, per event, mean, P95, P99 and maximum of
 both, with a distribution-free upper 95 % confidence bound on the P99 load: the smallest order
 statistic X_(k) with P(X_(k) >= q_0.99) >= 0.95, i.e. the least k with Binomial(n, 0.99) cdf(k - 1)
@@ -17,7 +18,7 @@ import math
 import numpy as np
 from scipy import stats
 
-LOAD_FIELDS = ("peak_force_n", "t_peak_force_s", "qbar_ls_pa", "drag_area_m2")
+LOAD_FIELDS = ("peak_force_n", "t_peak_force_s", "qbar_ls_pa", "drag_area_m2", "snatch_n", "opening_n")
 CONFIDENCE = 0.95  # of the upper bound on the P99 load
 LEVEL = 0.99
 
@@ -67,13 +68,17 @@ def design_load_stats(df, event_names, ok=None) -> dict:
         if not use.any():
             continue
         peak = df[f"{e}_peak_force_n"].to_numpy(dtype=float)[use]
+        snatch = df[f"{e}_snatch_n"].to_numpy(dtype=float)[use] if f"{e}_snatch_n" in df else np.full(peak.size, np.nan)
+        if f"{e}_opening_n" in df:  # elastic riser: the opening peak after the snatch
+            opening = df[f"{e}_opening_n"].to_numpy(dtype=float)[use]
+            peak = np.where(np.isfinite(opening), opening, peak)
         q = df[f"{e}_qbar_ls_pa"].to_numpy(dtype=float)[use]
         with np.errstate(divide="ignore", invalid="ignore"):
             ck = np.where(q > 0.0, peak / (q * cds[use]), np.nan)
         dt = df[f"{e}_t_peak_force_s"].to_numpy(dtype=float)[use] - df[f"{e}_time_s"].to_numpy(dtype=float)[use]
         out[e] = {"opening_peak_n": distribution(peak), "opening_load_factor": distribution(ck),
-                  "peak_after_event_s": distribution(dt), "snatch_peak_n": None,
-                  "note": "snatch peaks need the elastic riser model; the rigid riser has none"}
+                  "peak_after_event_s": distribution(dt),
+                  "snatch_peak_n": distribution(snatch) if np.isfinite(snatch).any() else None}
     return {"confidence_of_upper_bound": CONFIDENCE, "events": out}
 
 

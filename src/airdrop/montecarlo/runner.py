@@ -46,7 +46,7 @@ EVENT_FIELDS = {"time_s": L.R_TIME, "altitude_m": L.R_ALT, "qbar_pa": L.R_QBAR, 
                 "alpha_deg": L.R_ALPHA, "airspeed_mps": L.R_AIRSPEED, "force_n": L.R_FORCE,
                 # design loads (montecarlo.loads)
                 "peak_force_n": L.R_PEAK_FORCE, "t_peak_force_s": L.R_T_PEAK_FORCE, "qbar_ls_pa": L.R_QBAR_LS,
-                "drag_area_m2": L.R_CDS}
+                "drag_area_m2": L.R_CDS, "snatch_n": L.R_SNATCH, "opening_n": L.R_OPENING}
 STATUS_KERNEL_ERROR = -1  # the kernel raised instead of returning a status
 ROW_GROUP = 16384  # rows per row group of samples.parquet
 GUST_BATCH_BYTES = 64e6  # cap on the gust tables of one compiled call (turbulent scenarios)
