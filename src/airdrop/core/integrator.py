@@ -34,6 +34,8 @@ from . import layout as L
 from .atmosphere import ATM_US76, us76_fill
 from .dynamics import dcm, euler_to_quat, opening_impulse, quat_to_euler
 from .locate import N_PROBE, ROOT_LANDING, ROOT_NONE, find_root, peaks_in_step, track_peaks
+from .riser import n_state
+from .riser_events import line_stretch_root, on_deploy, on_line_stretch, track_loads
 from .sequence import (
     apply_actions,
     arm,
@@ -41,6 +43,8 @@ from .sequence import (
     event_function,
     next_break,
     on_fired,
+    shift_centre_of_mass,
+    start_fills,
 )
 from .steppers import NY, dense, eval_rhs, trial_step
 
@@ -132,6 +136,45 @@ def _event_record(rec, t, y, aux, mass, impulse):
     rec[L.R_IMPULSE] = impulse
 
 
+@njit(cache=True, error_model="numpy")
+def _design_record(rec, qbar_ls, cds, t_fill):
+    """Design-load inputs of an event record; its stage peak starts at the pull just after the event."""
+    rec[L.R_QBAR_LS] = qbar_ls
+    rec[L.R_CDS] = cds
+    rec[L.R_FILL] = t_fill
+    rec[L.R_PEAK_FORCE] = rec[L.R_FORCE]
+    rec[L.R_T_PEAK_FORCE] = rec[L.R_TIME]
+
+
+STAGE_PEAK_WINDOW_S = 1.0  # the stage peak is searched on the dense output until 2 t_fill + this after the event
+
+
+@njit(cache=True, error_model="numpy")
+def _stage_peak(evrec, stage, t, hh, stiff, y, k1, ks, k7, ynew, aux0, aux1, yi, dy_scratch, aux_scratch, model,
+                scratch):
+    """Peak canopy pull of the current stage (from the last event fired, ``stage - 1``, to the next).
+
+    Every step end is offered; in the opening window after the event (twice its fill time plus
+    STAGE_PEAK_WINDOW_S) the step's dense output is searched like the flight's peak
+    (``locate.peaks_in_step`` on a scratch summary that watches only the pull). Returns rhs evaluations."""
+    e = int(stage) - 1
+    if e < 0:
+        return 0
+    rec = evrec[e]
+    if t > rec[L.R_TIME] + 2.0 * rec[L.R_FILL] + STAGE_PEAK_WINDOW_S:
+        if aux1[L.A_FORCE] > rec[L.R_PEAK_FORCE]:
+            rec[L.R_PEAK_FORCE] = aux1[L.A_FORCE]
+            rec[L.R_T_PEAK_FORCE] = t + hh
+        return 0
+    scratch[L.S_MAX_QBAR] = np.inf  # qbar is not watched
+    scratch[L.S_PEAK_FORCE] = rec[L.R_PEAK_FORCE]
+    scratch[L.S_T_PEAK_FORCE] = rec[L.R_T_PEAK_FORCE]
+    n = peaks_in_step(t, hh, stiff, y, k1, ks, k7, ynew, aux0, aux1, yi, dy_scratch, aux_scratch, model, scratch)
+    rec[L.R_PEAK_FORCE] = scratch[L.S_PEAK_FORCE]
+    rec[L.R_T_PEAK_FORCE] = scratch[L.S_T_PEAK_FORCE]
+    return n
+
+
 # ----------------------------------------------------------------------------- the flight's handlers
 
 @njit(cache=True, error_model="numpy")
@@ -152,10 +195,16 @@ def _fire_due_events(t, y, k1, aux, model, ev_int, deploy, release, es, etol, ev
         if e < 0:
             break
         cs_before[:, :] = cs
+        qbar_ls = aux[L.A_QBAR]
         apply_actions(e, t, par, chutes, cs, rt, deploy, release, n_chutes)
+        cds, t_fill = start_fills(e, t, aux, par, chutes, cs, cs_before, n_chutes)
+        if y.shape[0] > L.N_STATE:
+            on_deploy(e, t, y, chutes, cs, cs_before)
+        shift_centre_of_mass(e, y, par, chutes, rt, n_chutes)
         impulse = opening_impulse(t, y, par, chutes, cs, cs_before, rt, model[4], model[5], model[6], model[7])
         eval_rhs(t, y, k1, aux, model)
         _event_record(evrec[e], t, y, aux, rt[L.RT_MASS], impulse)
+        _design_record(evrec[e], qbar_ls, cds, t_fill)
         on_fired(e, t, y, aux, par, ev_int, es, n_chutes)
         stage = e + 1.0
         n_fired += 1
@@ -215,7 +264,7 @@ def _sample_outputs(t, hh, stiff, y, k1, ks, k7, ynew, closed_end, t_out, i_out,
 def _accept(y, k1, ynew, k7):
     """Take the step: the new state (quaternion renormalised) and its derivative (FSAL)."""
     qn = math.sqrt(ynew[L.Y_Q0] ** 2 + ynew[L.Y_Q1] ** 2 + ynew[L.Y_Q2] ** 2 + ynew[L.Y_Q3] ** 2)
-    for i in range(NY):
+    for i in range(y.shape[0]):
         y[i] = ynew[i]
         k1[i] = k7[i]
     for i in range(L.Y_Q0, L.Y_Q3 + 1):
@@ -225,7 +274,7 @@ def _accept(y, k1, ynew, k7):
 @njit(cache=True, error_model="numpy")
 def _health(y, opts):
     """Status code for a diverged or runaway state, or -1 when the state is sound."""
-    for i in range(NY):
+    for i in range(y.shape[0]):
         if not math.isfinite(y[i]):
             return L.STATUS_NAN
     rate = math.sqrt(y[L.Y_P] ** 2 + y[L.Y_Q] ** 2 + y[L.Y_R] ** 2)
@@ -342,7 +391,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     cs = np.zeros((n_chutes, L.N_CS))
     cs[:, L.CS_TSEP] = np.nan
     cs_before = cs.copy()
-    rt = np.array([par[L.G_MASS], par[L.G_IXX], par[L.G_IYY], par[L.G_IZZ]])
+    rt = np.array([par[L.G_MASS], par[L.G_IXX], par[L.G_IYY], par[L.G_IZZ], 0.0])
     atm = atm.copy()
     if atm[0] == ATM_US76:
         us76_fill(atm, par[L.G_TEMP_OFFSET])
@@ -354,20 +403,24 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     summary[:] = np.nan
     ground = par[L.G_GROUND_ALT]
 
-    y = initial_state(par)
+    ny = n_state(chutes)  # 13 body states and a block per elastic canopy (core/riser.py)
+    y = np.zeros(ny)
+    y[:L.N_STATE] = initial_state(par)[:L.N_STATE]
+    elastic = ny > L.N_STATE
     t = 0.0
     aux = np.zeros(L.N_AUX)  # diagnostics at (t, y)
     aux_new = np.zeros(L.N_AUX)  # diagnostics at the end of the trial step
-    k1 = np.zeros(NY)
-    k7 = np.zeros(NY)
-    ynew = np.zeros(NY)
-    yi = np.zeros(NY)  # a state on the dense output
-    dy_scratch = np.zeros(NY)
+    k1 = np.zeros(ny)
+    k7 = np.zeros(ny)
+    ynew = np.zeros(ny)
+    yi = np.zeros(ny)  # a state on the dense output
+    dy_scratch = np.zeros(ny)
     aux_scratch = np.zeros(L.N_AUX)
-    probes = np.zeros((N_PROBE - 1, NY))
+    probes = np.zeros((N_PROBE - 1, ny))
     probe_aux = np.zeros((N_PROBE - 1, L.N_AUX))
-    ks = np.zeros((6, NY))
-    jac = np.zeros((NY, NY))
+    ks = np.zeros((6, ny))
+    jac = np.zeros((ny, ny))
+    stage_scratch = np.zeros(L.N_SUMMARY)
     eval_rhs(t, y, k1, aux, model)
     for e in range(n_ev):
         if ev_int[e, L.EI_ARMED_BY] < 0:
@@ -434,7 +487,15 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
         t_root, root, n = find_root(t, hh, stiff, y, k1, ks, k7, ynew, aux_new, g_land_prev, ground, ev_int, es,
                                      etol, probes, probe_aux, yi, dy_scratch, aux_scratch, model)
         n_rhs += n
-        if root != ROOT_NONE:
+        ls_chute = -1
+        if elastic:
+            t_ls, ls_chute = line_stretch_root(t, hh, stiff, y, k1, ks, k7, ynew, chutes, cs, etol, yi)
+            if ls_chute >= 0 and (root == ROOT_NONE or t_ls < t_root):
+                root = ROOT_NONE
+                t_root = t_ls
+            else:
+                ls_chute = -1
+        if root != ROOT_NONE or ls_chute >= 0:
             hr = t_root - t
             if hr > TINY_STEP:
                 _, _, n = trial_step(stiff, t, y, hr, t + hr, k1, ynew, k7, aux_new, rtol, atol, model, ks, jac)
@@ -452,6 +513,8 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
         n_rhs += n
         n_rhs += peaks_in_step(t, hh, stiff, y, k1, ks, k7, ynew, aux, aux_new, yi, dy_scratch, aux_scratch, model,
                                 summary)
+        n_rhs += _stage_peak(evrec, stage, t, hh, stiff, y, k1, ks, k7, ynew, aux, aux_new, yi, dy_scratch,
+                             aux_scratch, model, stage_scratch)
         t_prev = t
         t = t_next
         _accept(y, k1, ynew, k7)
@@ -465,6 +528,12 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
             stiff_steps += 1
         if method == 0:
             h = _update_stiffness(sw, hh, h, stiffness)
+        if ls_chute >= 0:
+            # line stretch: the canopy starts to fill and the lines pull; the derivative just past it
+            on_line_stretch(ls_chute, t, y, par, chutes, cs, atm, wmodel, wtab, gtab, evrec)
+            hit_break = True  # evaluated afresh below, and the explicit method again
+        if elastic:
+            track_loads(t, y, chutes, cs, rt, evrec)
         if hit_break:
             # a known discontinuity (end of inflation, a timer): the derivative just past it
             eval_rhs(t, y, k1, aux, model)
@@ -495,8 +564,10 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     summary[L.S_RHS] = n_rhs
     summary[L.S_LAST_TIME] = t
     summary[L.S_LAST_ALT] = -y[L.Y_DOWN]
-    summary[L.S_STATE:L.S_STATE + NY] = y
+    summary[L.S_STATE:L.S_STATE + L.N_STATE] = y[:L.N_STATE]
     summary[L.S_STIFF_STEPS] = stiff_steps
+    n_rep = min((ny - L.N_STATE) // L.N_RISER_STATE, L.N_RISER_REPORT)
+    summary[L.S_RISER_STATE:L.S_RISER_STATE + n_rep * L.N_RISER_STATE] = y[L.N_STATE:L.N_STATE + n_rep * L.N_RISER_STATE]
     return n_rec
 
 

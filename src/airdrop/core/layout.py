@@ -72,7 +72,22 @@ G_WIND_NODES = 31  # number of nodes in use
 G_WIND_NODE_ALT = 32  # N_WIND_NODES altitudes, m (increasing)
 G_WIND_NODE_EAST = G_WIND_NODE_ALT + N_WIND_NODES  # east wind at each node, m/s
 G_WIND_NODE_NORTH = G_WIND_NODE_EAST + N_WIND_NODES  # north wind at each node, m/s
-N_GLOBAL = G_WIND_NODE_NORTH + N_WIND_NODES
+# pitot probe (vehicle.pitot): position on the body and recovery law (dynamics.pitot_reading)
+G_PITOT_X = G_WIND_NODE_NORTH + N_WIND_NODES  # probe position from the release centre of mass, body axes, m
+G_PITOT_Y = G_PITOT_X + 1
+G_PITOT_Z = G_PITOT_X + 2
+G_PITOT_LAW = G_PITOT_X + 3  # PITOT_COS2 | PITOT_FLAT_COS2 | PITOT_TABLE
+G_PITOT_ALPHA0 = G_PITOT_X + 4  # flat_then_cos2: angle up to which the probe reads full pressure, deg
+N_PITOT_NODES = 12  # recovery table: up to this many (alpha_deg, recovery) nodes
+G_PITOT_NODES = G_PITOT_X + 5  # number of table nodes in use
+G_PITOT_NODE_ALPHA = G_PITOT_NODES + 1  # N_PITOT_NODES angles of attack at the probe, deg (increasing)
+G_PITOT_NODE_REC = G_PITOT_NODE_ALPHA + N_PITOT_NODES  # reading / dynamic pressure at each node, -
+N_GLOBAL = G_PITOT_NODE_REC + N_PITOT_NODES
+
+# pitot recovery laws stored in G_PITOT_LAW
+PITOT_COS2 = 0
+PITOT_FLAT_COS2 = 1
+PITOT_TABLE = 2
 
 # --- parachute block ----------------------------------------------------------------------
 C_CD = 0  # drag coefficient on the nominal area, -
@@ -96,11 +111,41 @@ C_PROJ_RATIO = 17  # projected / nominal diameter, -
 C_CD_QSLOPE = 18  # drag-law extension: relative change of cd per kPa of dynamic pressure, 1/kPa
 C_CD_MACH2 = 19  # drag-law extension: cd *= 1 + k M^2, -
 C_CD_RE = 20  # drag-law extension: cd *= 1 + k ln(Re / 1e5), Re on the nominal diameter, -
-N_CHUTE = 21
+C_FK = 21  # 1: Froude-Krylov force rho V_enclosed DW/Dt on the canopy, 0: off
+C_VOLUME = 22  # enclosed volume of the open canopy, m3 (NaN: the hemisphere of the projected radius)
+# filling-distance inflation (INFL_FILLING): t_fill = n D0 / v_ls, with an optional overshoot
+C_FILL_N = 23  # canopy fill constant n, - (Knacke 1992, ch. 5)
+C_OVER_PEAK = 24  # drag-area overshoot: peak K of the drag-area ratio during filling, - (1: none)
+C_OVER_AT = 25  # time of the peak as a fraction of the fill time, - (1: at full inflation)
+# riser model (core/riser.py): rigid (the canopy is part of the body) or elastic (its own point mass)
+C_RISER = 26  # RISER_RIGID | RISER_ELASTIC
+C_RISER_STATE = 27  # index of the canopy's first state slot (RS_* offsets), -1 for a rigid riser
+C_RISER_LENGTH = 28  # unstretched riser + suspension-line length L0, m
+C_RISER_ATTACH = 29  # attachment point's distance behind the payload's centre of mass along -x, m
+C_RISER_K = 30  # line stiffness, N/m
+C_RISER_ZETA = 31  # damping ratio on the reduced mass of canopy and payload, -
+C_CANOPY_MASS = 32  # canopy + lines mass, kg
+C_EJECT_SPEED = 33  # speed of the pack away from the attachment point at deployment (backwards), m/s
+C_PACK_CDS = 34  # drag area of the pack (bag, pilot chute) before line stretch, m2
+N_CHUTE = 35
+
+RISER_RIGID = 0
+RISER_ELASTIC = 1
+# --- elastic canopy state block (after the 13 body states, one block per elastic canopy) -------
+RS_N = 0  # canopy position NED, m
+RS_E = 1
+RS_D = 2
+RS_VN = 3  # canopy velocity NED (ground-relative), m/s
+RS_VE = 4
+RS_VD = 5
+RS_WORK = 6  # work done on the canopy by its drag and gravity since deployment, J
+RS_DISS = 7  # energy dissipated: line damping and the entrainment of added mass, J
+N_RISER_STATE = 8
 
 # model codes stored in the parachute block
 INFL_INSTANT = 0  # C_INFL_MODEL
 INFL_POWER = 1
+INFL_FILLING = 2  # constant filling distance: the fill time is set at line stretch from the speed there
 AM_NONE = 0  # C_AM_MODEL
 AM_CANOPY = 1
 AM_FIXED = 2
@@ -109,7 +154,13 @@ AM_FIXED = 2
 E_VALUE = 0  # trigger value: time s, altitude m, or pitot dynamic pressure Pa
 E_DELAY = 1  # delay after the referenced event, s
 E_JETTISON = 2  # mass dropped when the event fires, kg
-N_EVENT_FIXED = 3  # followed by one reef ratio per parachute (NaN: no change)
+# separation mass properties of the remaining body (NaN: not given, jettison_kg scales the inertia)
+E_SEP_MASS = 3  # kg
+E_SEP_IXX = 4  # kg m2, about the remaining body's centre of mass
+E_SEP_IYY = 5
+E_SEP_IZZ = 6
+E_SEP_DX = 7  # shift of the centre of mass along body x (toward the nose), m
+N_EVENT_FIXED = 8  # followed by one reef ratio per parachute (NaN: no change)
 
 
 @njit(cache=True)
@@ -155,14 +206,25 @@ CS_T0 = 1  # start of the current opening transition, s
 CS_FROM = 2  # opening ratio at the start of the transition
 CS_TO = 3  # target opening ratio (reef ratio or 1)
 CS_TSEP = 4  # separation time for unloading (NaN: none)
-N_CS = 5
+CS_FILL = 5  # fill time of the current transition, s (set when it starts: power law or filling distance)
+# elastic riser (core/riser.py, core/riser_events.py)
+CS_LS = 6  # line-stretch time, s (NaN: lines slack since deployment, or rigid)
+CS_EVENT = 7  # event that deployed the canopy
+CS_SNATCH = 8  # snatch peak: first maximum of the line tension after line stretch, N
+CS_T_SNATCH = 9  # its time, s
+CS_PHASE = 10  # 0 slack, 1 tension rising after line stretch, 2 past the snatch peak
+CS_TPREV = 11  # line tension at the last step end, N
+CS_OPEN = 12  # opening peak: largest tension after the snatch peak, N
+CS_T_OPEN = 13  # its time, s
+N_CS = 14
 
 # --- runtime mass properties ``rt`` -------------------------------------------------------------
 RT_MASS = 0  # kg
 RT_IXX = 1  # kg m2, about the centre of mass
 RT_IYY = 2
 RT_IZZ = 3
-N_RT = 4
+RT_CM_X = 4  # centre-of-mass shift along body x since release (separations), m
+N_RT = 5
 
 # --- diagnostics ``aux`` written by dynamics.rhs ----------------------------------------------
 A_QBAR = 0  # dynamic pressure at the centre of mass, Pa
@@ -194,6 +256,12 @@ N_AC = 5
 EVREC_NAMES = (
     "fired", "time_s", "north_m", "east_m", "altitude_m", "qbar_pa", "pitot_qbar_pa",
     "alpha_deg", "airspeed_mps", "mass_kg", "force_n", "impulse_ns",
+    # design loads (appended): dynamic pressure just before the event's actions (at line stretch for a
+    # deploy), steady drag area of the canopies the event opens or reefs, the peak canopy pull from the
+    # event to the next one and its time, and the fill time the event started
+    "qbar_ls_pa", "drag_area_m2", "peak_force_n", "t_peak_force_s", "fill_time_s",
+    # elastic riser: line stretch, snatch peak and opening peak of the line tension (NaN: rigid)
+    "t_line_stretch_s", "snatch_n", "t_snatch_s", "opening_n", "t_opening_s",
 )
 N_EVREC = len(EVREC_NAMES)
 R_FIRED = EVREC_NAMES.index("fired")
@@ -208,6 +276,16 @@ R_AIRSPEED = EVREC_NAMES.index("airspeed_mps")
 R_MASS = EVREC_NAMES.index("mass_kg")
 R_FORCE = EVREC_NAMES.index("force_n")
 R_IMPULSE = EVREC_NAMES.index("impulse_ns")  # |m dV| of an opening impulse (apparent mass added at once), N s
+R_QBAR_LS = EVREC_NAMES.index("qbar_ls_pa")  # Pa, before the actions (continuous through an impulse's left side)
+R_CDS = EVREC_NAMES.index("drag_area_m2")  # sum of cd S0 r_target over the canopies this event deploys or reefs
+R_PEAK_FORCE = EVREC_NAMES.index("peak_force_n")  # peak canopy pull from this event to the next, N
+R_T_PEAK_FORCE = EVREC_NAMES.index("t_peak_force_s")  # its time, s
+R_FILL = EVREC_NAMES.index("fill_time_s")  # longest fill time started by this event, s (0: instant)
+R_T_LS = EVREC_NAMES.index("t_line_stretch_s")
+R_SNATCH = EVREC_NAMES.index("snatch_n")
+R_T_SNATCH = EVREC_NAMES.index("t_snatch_s")
+R_OPENING = EVREC_NAMES.index("opening_n")
+R_T_OPENING = EVREC_NAMES.index("t_opening_s")
 
 # --- summary vector -----------------------------------------------------------------------------
 S_STATUS = 0
@@ -227,7 +305,9 @@ S_LAST_TIME = 13
 S_LAST_ALT = 14
 S_STATE = 15  # final state vector (N_STATE values) at the end of the run
 S_STIFF_STEPS = S_STATE + N_STATE  # steps taken by the Rosenbrock method
-N_SUMMARY = S_STIFF_STEPS + 1
+N_RISER_REPORT = 2  # final RS_* blocks of the first elastic canopies kept in the summary
+S_RISER_STATE = S_STIFF_STEPS + 1  # N_RISER_REPORT blocks of N_RISER_STATE values (NaN: none)
+N_SUMMARY = S_RISER_STATE + N_RISER_REPORT * N_RISER_STATE
 
 STATUS_LANDED = 0
 STATUS_STEP_CAP = 1

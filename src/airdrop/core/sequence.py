@@ -4,7 +4,7 @@ An event has a trigger kind (``layout.K_*``): an absolute time, an altitude pass
 descending, a pitot dynamic pressure crossing, or a delay after another event; an optional
 ``armed_by`` event before which it cannot fire; and actions: deploy and release parachutes, set
 reefing ratios, drop mass (a separation, which starts the unloading factor of the canopies then
-open). Integer structure lives in ``ev_int`` (kind, ref, armed_by, direction), per-parachute action
+open; it may give the remaining body's mass, inertia and centre-of-mass shift). Integer structure lives in ``ev_int`` (kind, ref, armed_by, direction), per-parachute action
 flags in ``deploy`` / ``release``, and numbers (trigger value, delay, jettisoned mass, reef ratios)
 in the parameter vector so that they can be dispersed and identified like any other parameter.
 """
@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
-from .aerodynamics import fill_end, opening
+from .aerodynamics import fill_end, filling_distance_time, opening
 
 
 @njit(cache=True, error_model="numpy")
@@ -74,15 +74,52 @@ def apply_actions(e, t, par, chutes, cs, rt, deploy, release, n_chutes):
         if release[e, c] != 0:
             cs[c, L.CS_DEPLOYED] = 0.0
     jett = par[b + L.E_JETTISON]
-    if jett > 0.0:
+    sep_mass = par[b + L.E_SEP_MASS]
+    if not math.isnan(sep_mass):
+        # separation with the remaining body's own mass properties (inertia about its own centre of mass)
+        rt[L.RT_MASS] = sep_mass
+        rt[L.RT_IXX] = par[b + L.E_SEP_IXX]
+        rt[L.RT_IYY] = par[b + L.E_SEP_IYY]
+        rt[L.RT_IZZ] = par[b + L.E_SEP_IZZ]
+    elif jett > 0.0:
+        # jettison_kg alone: the inertia scales with the mass, the centre of mass stays
         ratio = (rt[L.RT_MASS] - jett) / rt[L.RT_MASS]
         rt[L.RT_MASS] -= jett
         rt[L.RT_IXX] *= ratio
         rt[L.RT_IYY] *= ratio
         rt[L.RT_IZZ] *= ratio
+    if jett > 0.0 or not math.isnan(sep_mass):
         for c in range(n_chutes):
             if cs[c, L.CS_DEPLOYED] != 0.0 and deploy[e, c] == 0:
                 cs[c, L.CS_TSEP] = t
+
+
+@njit(cache=True, error_model="numpy")
+def shift_centre_of_mass(e, y, par, chutes, rt, n_chutes):
+    """Move the state from the old to the remaining body's centre of mass after event ``e``'s separation.
+
+    The remaining body's centre of mass sits at dr = (dx, 0, 0) from the old one (body axes, dx =
+    ``separation.cm_shift_m``). The rigid body keeps its rotation and the shed part carries its own
+    momentum away, so the new reference point moves with the old body's velocity field: position
+    x + R dr, velocity V + Omega x dr = (u, v + r dx, w - q dx), Omega unchanged. The canopies stay
+    where they are on the body, so their distance behind the centre of mass grows by dx, and the
+    pitot probe's position relative to it follows through ``rt[RT_CM_X]``. A state tracked this way is
+    the new centre of mass's, so the trajectory's position and velocity jump by R dr and R (Omega x dr).
+    """
+    dx = par[L.event_base(e, n_chutes) + L.E_SEP_DX]
+    if math.isnan(dx) or dx == 0.0:
+        return
+    q0, q1, q2, q3 = y[L.Y_Q0], y[L.Y_Q1], y[L.Y_Q2], y[L.Y_Q3]
+    qn2 = q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3
+    # first column of the body -> NED rotation (the body x axis in NED)
+    y[L.Y_NORTH] += dx * (q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) / qn2
+    y[L.Y_EAST] += dx * 2.0 * (q1 * q2 + q0 * q3) / qn2
+    y[L.Y_DOWN] += dx * 2.0 * (q1 * q3 - q0 * q2) / qn2
+    y[L.Y_V] += y[L.Y_R] * dx
+    y[L.Y_W] -= y[L.Y_Q] * dx
+    for c in range(n_chutes):
+        chutes[c, L.C_OFFSET] += dx
+    rt[L.RT_CM_X] += dx
 
 
 @njit(cache=True, error_model="numpy")
@@ -109,7 +146,7 @@ def next_break(t, es, chutes, cs):
         if es[k, L.ES_FIRED] == 0.0 and not math.isnan(ts) and ts < tb:
             tb = ts
     for c in range(chutes.shape[0]):
-        if cs[c, L.CS_DEPLOYED] != 0.0 and chutes[c, L.C_INFL_MODEL] == L.INFL_POWER:
+        if cs[c, L.CS_DEPLOYED] != 0.0 and chutes[c, L.C_INFL_MODEL] != L.INFL_INSTANT:
             te = fill_end(chutes[c], cs[c])
             if te > t and te < tb:
                 tb = te
@@ -124,3 +161,31 @@ def due_event(t, es, tol):
         if es[k, L.ES_FIRED] == 0.0 and not math.isnan(ts) and ts <= t + tol:
             return k
     return -1
+
+
+@njit(cache=True, error_model="numpy")
+def start_fills(e, t, aux, par, chutes, cs, cs_before, n_chutes):
+    """Fill times of the transitions event ``e`` started at ``t``, and the design-load inputs.
+
+    A transition started now (a deploy or a reef change: ``CS_T0`` moved to ``t``) gets its fill time
+    ``CS_FILL``: the power law's fixed time, or the filling-distance law's n D0 / v_ls with v_ls the
+    airspeed just before the event (``aux`` at ``t``, the speed at line stretch). Returns (steady drag
+    area cd S0 r_target of those canopies, m2; longest fill time started, s).
+    """
+    cds = 0.0
+    tf_max = 0.0
+    for c in range(n_chutes):
+        if cs[c, L.CS_DEPLOYED] == 0.0 or cs[c, L.CS_T0] != t:
+            continue
+        if cs_before[c, L.CS_DEPLOYED] != 0.0 and cs_before[c, L.CS_T0] == t:
+            continue  # started by an earlier event at the same instant
+        pc = chutes[c]
+        if pc[L.C_INFL_MODEL] == L.INFL_FILLING:
+            cs[c, L.CS_FILL] = filling_distance_time(pc, aux[L.A_AIRSPEED])
+        elif pc[L.C_INFL_MODEL] == L.INFL_POWER:
+            cs[c, L.CS_FILL] = pc[L.C_FILL_TIME]
+        else:
+            cs[c, L.CS_FILL] = 0.0
+        tf_max = max(tf_max, cs[c, L.CS_FILL])
+        cds += pc[L.C_CD] * pc[L.C_AREA] * cs[c, L.CS_TO]
+    return cds, tf_max

@@ -140,6 +140,37 @@ def _aero(s: Scenario, base: Path):
             np.ascontiguousarray(np.array([a.ca, a.cn, a.cm], float)))
 
 
+PITOT_LAWS = {"cos2": L.PITOT_COS2, "flat_then_cos2": L.PITOT_FLAT_COS2, "table": L.PITOT_TABLE}
+
+
+def _pitot(pt, put, p: np.ndarray) -> None:
+    """Fill the pitot block (``G_PITOT_*``)."""
+    for k, slot in enumerate((L.G_PITOT_X, L.G_PITOT_Y, L.G_PITOT_Z)):
+        put(f"vehicle.pitot.position_m.{k}", slot, pt.position_m[k])
+    p[L.G_PITOT_LAW] = PITOT_LAWS[pt.recovery]
+    put("vehicle.pitot.alpha0_deg" if pt.recovery == "flat_then_cos2" else "", L.G_PITOT_ALPHA0, pt.alpha0_deg)
+    if pt.recovery == "table":
+        p[L.G_PITOT_NODES] = len(pt.alpha_deg)
+        for k in range(len(pt.alpha_deg)):
+            put(f"vehicle.pitot.alpha_deg.{k}", L.G_PITOT_NODE_ALPHA + k, pt.alpha_deg[k])
+            put(f"vehicle.pitot.ratio.{k}", L.G_PITOT_NODE_REC + k, pt.ratio[k])
+
+
+def _separation(e, pre: str, b: int, put, p: np.ndarray, mass0_kg: float) -> None:
+    """Fill an event's separation slots (``E_SEP_*``; NaN mass when only ``jettison_kg`` applies)."""
+    sep = e.separation
+    p[b + L.E_SEP_DX] = 0.0
+    if sep is None:
+        p[b + L.E_SEP_MASS] = p[b + L.E_SEP_IXX] = p[b + L.E_SEP_IYY] = p[b + L.E_SEP_IZZ] = np.nan
+        return
+    if sep.mass_kg >= mass0_kg:
+        raise InputError(f"{pre}separation.mass_kg: {sep.mass_kg} kg is not less than vehicle.mass_kg {mass0_kg}")
+    put(pre + "separation.mass_kg", b + L.E_SEP_MASS, sep.mass_kg)
+    for k, slot in enumerate((L.E_SEP_IXX, L.E_SEP_IYY, L.E_SEP_IZZ)):
+        put(pre + f"separation.inertia_kgm2.{k}", b + slot, sep.inertia_kgm2[k])
+    put(pre + "separation.cm_shift_m", b + L.E_SEP_DX, sep.cm_shift_m)
+
+
 def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
     """Turn a validated scenario into kernel arrays and the dotted-path index."""
     base = Path(base_dir) if base_dir is not None else Path.cwd()
@@ -188,6 +219,7 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
     put("vehicle.cd", L.G_CD, veh.cd)
     put("vehicle.reference_length_m", L.G_REF_LENGTH, veh.reference_length_m)
     put("vehicle.cmq", L.G_CMQ, veh.cmq)
+    _pitot(veh.pitot, put, p)
     put("release.altitude_m", L.G_REL_ALT, rel.altitude_m)
     put("release.speed_mps", L.G_REL_SPEED, rel.speed_mps)
     put("release.flight_path_deg", L.G_REL_FPA, rel.flight_path_deg)
@@ -202,6 +234,7 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
     for k, slot in enumerate((L.G_REL_P, L.G_REL_Q, L.G_REL_R)):
         put(f"release.rates_dps.{k}", slot, rel.rates_dps[k])
 
+    n_state = L.N_STATE
     for i, c in enumerate(s.parachutes):
         b = L.chute_base(i)
         pre = f"parachutes.{c.name}."
@@ -213,6 +246,12 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
             put(pre + "inflation.fill_time_s", b + L.C_FILL_TIME, c.inflation.fill_time_s)
             put(pre + "inflation.gain", b + L.C_GAIN, c.inflation.gain)
             put(pre + "inflation.exponent", b + L.C_EXPONENT, c.inflation.exponent)
+        elif c.inflation.model == "filling_distance":
+            p[b + L.C_INFL_MODEL] = L.INFL_FILLING
+            put(pre + "inflation.fill_constant_n", b + L.C_FILL_N, c.inflation.fill_constant_n)
+            put(pre + "inflation.exponent", b + L.C_EXPONENT, c.inflation.exponent)
+            put(pre + "inflation.overshoot.peak_factor", b + L.C_OVER_PEAK, c.inflation.overshoot.peak_factor)
+            put(pre + "inflation.overshoot.peak_at", b + L.C_OVER_AT, c.inflation.overshoot.peak_at)
         else:
             p[b + L.C_INFL_MODEL] = L.INFL_INSTANT
         put(pre + "unloading.initial_ratio", b + L.C_UNLOAD_RATIO, c.unloading.initial_ratio)
@@ -225,6 +264,11 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
         put(pre + "drag_law.qbar_slope_per_kpa", b + L.C_CD_QSLOPE, c.drag_law.qbar_slope_per_kpa)
         put(pre + "drag_law.mach2", b + L.C_CD_MACH2, c.drag_law.mach2)
         put(pre + "drag_law.reynolds_slope", b + L.C_CD_RE, c.drag_law.reynolds_slope)
+        p[b + L.C_FK] = 1.0 if am.froude_krylov else 0.0
+        n_state = _compile_riser(c, b, p, put, pre, n_state)
+        p[b + L.C_VOLUME] = np.nan
+        if am.enclosed_volume_m3 is not None:
+            put(pre + "apparent_mass.enclosed_volume_m3", b + L.C_VOLUME, am.enclosed_volume_m3)
 
     ev_int = np.full((ne, L.N_EI), -1, dtype=np.int64)
     deploy = np.zeros((ne, nc), dtype=np.int8)
@@ -249,6 +293,7 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
         ev_int[j, L.EI_ARMED_BY] = enames.index(wh.armed_by) if wh.armed_by else -1
         ev_int[j, L.EI_DIRECTION] = {"any": 0, "rising": 1, "falling": -1}[wh.direction]
         put(pre + "jettison_kg", b + L.E_JETTISON, e.jettison_kg)
+        _separation(e, pre, b, put, p, veh.mass_kg)
         for i, cname in enumerate(names):
             slot = b + L.N_EVENT_FIXED + i
             if cname in e.reef:
@@ -379,8 +424,74 @@ def events_list(comp: Compiled, ev: np.ndarray) -> list[dict]:
         for k, key in enumerate(L.EVREC_NAMES):
             if key != "fired":
                 rec[key] = float(ev[j, k]) if rec["fired"] else None
+        rec["design_loads"] = design_loads(ev[j]) if rec["fired"] else None
         out.append(rec)
     return out
+
+
+def _compile_riser(c, b: int, p: np.ndarray, put, pre: str, n_state: int) -> int:
+    """Riser slots of one parachute; an elastic riser gets the next state block. Returns the state length."""
+    r = c.riser
+    p[b + L.C_RISER_STATE] = -1.0
+    if r.model == "rigid":
+        p[b + L.C_RISER] = L.RISER_RIGID
+        return n_state
+    p[b + L.C_RISER] = L.RISER_ELASTIC
+    p[b + L.C_RISER_STATE] = n_state
+    length = r.length_m if r.length_m is not None else c.offset_m - r.attach_offset_m
+    if not length > 0.0:
+        raise InputError(f"{pre}riser.length_m: the riser needs a positive length (offset_m {c.offset_m} m minus "
+                         f"attach_offset_m {r.attach_offset_m} m is {length} m); give length_m")
+    if r.stiffness_n_per_m is not None:
+        k = r.stiffness_n_per_m
+    elif r.ea_n is not None:
+        k = r.ea_n / length  # k = EA / L0
+    else:
+        k = r.rated_load_n / (r.strain_at_rated * length)  # k = F_rated / (strain L0)
+    eject = r.ejection_speed_mps
+    if eject is None:
+        eject = length / r.deployment_time_s if r.deployment_time_s is not None else 0.0
+    put(pre + "riser.length_m", b + L.C_RISER_LENGTH, length)
+    put(pre + "riser.attach_offset_m", b + L.C_RISER_ATTACH, r.attach_offset_m)
+    put(pre + "riser.stiffness_n_per_m", b + L.C_RISER_K, k)
+    put(pre + "riser.damping_ratio", b + L.C_RISER_ZETA, r.damping_ratio)
+    put(pre + "riser.canopy_mass_kg", b + L.C_CANOPY_MASS, r.canopy_mass_kg)
+    put(pre + "riser.ejection_speed_mps", b + L.C_EJECT_SPEED, eject)
+    put(pre + "riser.pack_drag_area_m2", b + L.C_PACK_CDS, r.pack_drag_area_m2)
+    return n_state + L.N_RISER_STATE
+
+
+def opening_load_factor(peak_force_n, qbar_ls_pa, drag_area_m2):
+    """Opening-load factor C_k = F_peak / (q_ls (C_D S)), -: the peak pull over the steady drag force at the
+    dynamic pressure of line stretch (Knacke 1992, ch. 5, opening-force coefficient C_x). NaN where the event
+    opens nothing or the pressure is zero. Works on floats and arrays."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        den = np.asarray(qbar_ls_pa, dtype=float) * np.asarray(drag_area_m2, dtype=float)
+        ck = np.where(den > 0.0, np.asarray(peak_force_n, dtype=float) / np.where(den > 0.0, den, 1.0), np.nan)
+    return ck if ck.ndim else float(ck)
+
+
+def design_loads(rec: np.ndarray) -> dict | None:
+    """Design loads of one event record (``layout.R_*``): None for an event that opens or reefs no canopy.
+
+    ``opening_peak_n`` is the peak canopy pull from the event to the next one (and ``opening_peak_time_s``
+    its time); the snatch peak needs a riser model with line stretch and is None with the rigid riser."""
+    if not rec[L.R_CDS] > 0.0:
+        return None
+    peak, t_peak = float(rec[L.R_PEAK_FORCE]), float(rec[L.R_T_PEAK_FORCE])
+    snatch = t_snatch = t_ls = None
+    if np.isfinite(rec[L.R_SNATCH]):
+        # elastic riser: the first maximum of the line tension after line stretch, then the opening peak
+        snatch, t_snatch, t_ls = float(rec[L.R_SNATCH]), float(rec[L.R_T_SNATCH]), float(rec[L.R_T_LS])
+        if np.isfinite(rec[L.R_OPENING]):
+            peak, t_peak = float(rec[L.R_OPENING]), float(rec[L.R_T_OPENING])
+    ck = opening_load_factor(peak, rec[L.R_QBAR_LS], rec[L.R_CDS])
+    ck_s = opening_load_factor(snatch, rec[L.R_QBAR_LS], rec[L.R_CDS]) if snatch is not None else np.nan
+    return {"line_stretch_time_s": t_ls, "snatch_peak_n": snatch, "snatch_time_s": t_snatch, "opening_peak_n": peak,
+            "opening_peak_time_s": t_peak, "qbar_ls_pa": float(rec[L.R_QBAR_LS]),
+            "drag_area_m2": float(rec[L.R_CDS]), "fill_time_s": float(rec[L.R_FILL]),
+            "opening_load_factor": None if np.isnan(ck) else ck,
+            "snatch_load_factor": None if np.isnan(ck_s) else float(ck_s)}
 
 
 def flight_summary(comp: Compiled, flight: Flight) -> dict:

@@ -147,6 +147,35 @@ class AeroTable(Strict):
         return self
 
 
+class Pitot(Strict):
+    """The pitot probe the ``dynamic_pressure_pa`` triggers read (core/pitot.py). ``position_m``: on the
+    body, body axes (x toward the nose, y right, z down) from the centre of mass at release; the probe
+    reads q_p R(alpha_p) with q_p and alpha_p from its own air-relative velocity V_r + Omega x r_p.
+    ``recovery``: ``cos2`` (R = cos^2 alpha_p, i.e. 1/2 rho u_p^2; the default, as before),
+    ``flat_then_cos2`` (R = 1 up to ``alpha0_deg``, then cos^2 of the remaining angle stretched to
+    90 deg) or ``table`` (``alpha_deg`` / ``ratio`` nodes, linear, constant beyond the ends)."""
+
+    position_m: Annotated[list[float], Field(min_length=3, max_length=3)] = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    recovery: Literal["cos2", "flat_then_cos2", "table"] = "cos2"
+    alpha0_deg: Annotated[float, Field(ge=0, lt=90)] = 20.0
+    alpha_deg: Annotated[list[Annotated[float, Field(ge=0, le=180)]], Field(min_length=1, max_length=12)] | None = None
+    ratio: Annotated[list[Annotated[float, Field(ge=0, le=1.5)]], Field(min_length=1, max_length=12)] | None = None
+
+    @model_validator(mode="after")
+    def _table(self):
+        given = self.alpha_deg is not None or self.ratio is not None
+        if self.recovery == "table":
+            if self.alpha_deg is None or self.ratio is None:
+                raise ValueError("recovery: table needs alpha_deg and ratio (up to 12 nodes each)")
+            if len(self.alpha_deg) != len(self.ratio):
+                raise ValueError(f"alpha_deg and ratio must have the same length ({len(self.alpha_deg)} vs {len(self.ratio)})")
+            if any(b <= a for a, b in zip(self.alpha_deg, self.alpha_deg[1:])):
+                raise ValueError("alpha_deg must be strictly increasing")
+        elif given:
+            raise ValueError(f"alpha_deg and ratio belong to recovery: table (recovery is {self.recovery})")
+        return self
+
+
 class Vehicle(Strict):
     mass_kg: PositiveFloat
     inertia_kgm2: Annotated[list[PositiveFloat], Field(min_length=3, max_length=3)]
@@ -155,6 +184,7 @@ class Vehicle(Strict):
     reference_length_m: PositiveFloat = 1.0
     cmq: float = 0.0
     aero: AeroTable | None = None
+    pitot: Pitot = Field(default_factory=Pitot)
 
 
 class Attitude(Strict):
@@ -191,7 +221,25 @@ class PowerInflation(Strict):
     exponent: PositiveFloat = 1.0
 
 
-Inflation = Annotated[Union[InstantInflation, PowerInflation], Field(discriminator="model")]
+class Overshoot(Strict):
+    """Drag area exceeding its steady value during filling: K peaks at ``peak_factor`` at ``peak_at`` of the
+    fill time, then falls to 1 by a half-cosine at full inflation."""
+
+    peak_factor: Annotated[float, Field(ge=1.0, le=5.0)] = 1.0
+    peak_at: Annotated[float, Field(gt=0.0, le=1.0)] = 1.0
+
+
+class FillingDistanceInflation(Strict):
+    """Constant filling distance (Knacke 1992, ch. 5): fill time t_f = n D0 / v_ls, v_ls the airspeed at line
+    stretch and D0 = sqrt(4 S0 / pi); K = peak (tau / tau_p)^exponent, tau = (t - t_LS) / t_f."""
+
+    model: Literal["filling_distance"]
+    fill_constant_n: PositiveFloat
+    exponent: PositiveFloat = 1.0
+    overshoot: Overshoot = Field(default_factory=Overshoot)
+
+
+Inflation = Annotated[Union[InstantInflation, PowerInflation, FillingDistanceInflation], Field(discriminator="model")]
 
 
 class Unloading(Strict):
@@ -213,6 +261,10 @@ class ApparentMass(Strict):
     alpha33_kg: NonNegFloat = 0.0
     alpha66_kgm2: NonNegFloat = 0.0
     alpha26_kgm: float = 0.0
+    # Froude-Krylov force rho V_enclosed DW/Dt of the air's own acceleration on the enclosed volume
+    # (off by default); the volume defaults to the hemisphere of the projected radius, 2/3 pi R_p^3
+    froude_krylov: bool = False
+    enclosed_volume_m3: PositiveFloat | None = None
 
     @model_validator(mode="before")
     @classmethod
@@ -232,6 +284,49 @@ class DragLaw(Strict):
     reynolds_slope: float = 0.0
 
 
+class RigidRiser(Strict):
+    """The paper's model: the canopy is part of the rigid body, ``offset_m`` behind its centre of mass."""
+
+    model: Literal["rigid"] = "rigid"
+
+
+class ElasticRiser(Strict):
+    """The canopy as its own point mass on lines that are slack until line stretch, then a spring-damper.
+
+    Stiffness: ``stiffness_n_per_m``, or ``ea_n`` (k = EA / L0), or ``rated_load_n`` with
+    ``strain_at_rated`` (k = F / (strain L0)). Deployment: the pack leaves the attachment point at
+    ``ejection_speed_mps`` backwards along the payload axis, or, with ``deployment_time_s``, at L0 / t_dep
+    (the bag strips the lines in that time if nothing else acts); ``pack_drag_area_m2`` drags it back."""
+
+    model: Literal["elastic"]
+    canopy_mass_kg: PositiveFloat
+    length_m: PositiveFloat | None = None  # unstretched riser + lines; default offset_m - attach_offset_m
+    attach_offset_m: NonNegFloat = 0.0
+    stiffness_n_per_m: PositiveFloat | None = None
+    ea_n: PositiveFloat | None = None
+    rated_load_n: PositiveFloat | None = None
+    strain_at_rated: Annotated[float, Field(gt=0.0, le=1.0)] | None = None
+    damping_ratio: NonNegFloat = 0.1
+    ejection_speed_mps: NonNegFloat | None = None
+    deployment_time_s: PositiveFloat | None = None
+    pack_drag_area_m2: NonNegFloat = 0.0
+
+    @model_validator(mode="after")
+    def _one_stiffness(self):
+        given = [self.stiffness_n_per_m is not None, self.ea_n is not None,
+                 self.rated_load_n is not None or self.strain_at_rated is not None]
+        if sum(given) != 1:
+            raise ValueError("give exactly one of stiffness_n_per_m, ea_n, or rated_load_n with strain_at_rated")
+        if given[2] and (self.rated_load_n is None or self.strain_at_rated is None):
+            raise ValueError("rated_load_n and strain_at_rated go together")
+        if self.ejection_speed_mps is not None and self.deployment_time_s is not None:
+            raise ValueError("give ejection_speed_mps or deployment_time_s, not both")
+        return self
+
+
+Riser = Annotated[Union[RigidRiser, ElasticRiser], Field(discriminator="model")]
+
+
 class Parachute(Strict):
     name: str
     cd: PositiveFloat
@@ -241,6 +336,7 @@ class Parachute(Strict):
     unloading: Unloading = Field(default_factory=Unloading)
     apparent_mass: ApparentMass = Field(default_factory=ApparentMass)
     drag_law: DragLaw = Field(default_factory=DragLaw)
+    riser: Riser = Field(default_factory=RigidRiser)
 
 
 # ----------------------------------------------------------------------------- sequence
@@ -268,6 +364,17 @@ class When(Strict):
         return self
 
 
+class Separation(Strict):
+    """Mass properties of the body that remains after a separation: its mass, its inertia about its
+    own centre of mass, and the shift of that centre of mass along the body x axis (toward the nose
+    positive). The state moves to the new centre of mass (velocity V + Omega x dr); canopy offsets and
+    the pitot position stay fixed on the body, measured from the centre of mass at release."""
+
+    mass_kg: PositiveFloat
+    inertia_kgm2: Annotated[list[PositiveFloat], Field(min_length=3, max_length=3)]
+    cm_shift_m: float = 0.0
+
+
 class Event(Strict):
     name: str
     when: When
@@ -275,6 +382,14 @@ class Event(Strict):
     release: list[str] = Field(default_factory=list)
     jettison_kg: NonNegFloat = 0.0
     reef: dict[str, Annotated[float, Field(gt=0, le=1)]] = Field(default_factory=dict)
+    separation: Separation | None = None
+
+    @model_validator(mode="after")
+    def _one_mass_law(self):
+        if self.separation is not None and self.jettison_kg > 0.0:
+            raise ValueError("give either jettison_kg (the inertia scales with the mass) or separation: "
+                             "{mass_kg, inertia_kgm2, cm_shift_m}, not both")
+        return self
 
 
 class Solver(Strict):
