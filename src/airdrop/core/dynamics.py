@@ -360,7 +360,7 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     sy = fl[1]
     sz = fl[2]
     for i in range(nc):
-        if cam[i, 2 * L.N_ALPHA] == 0.0:
+        if not deployed[i]:
             continue
         a11 = cam[i, L.ALPHA11]
         a33 = cam[i, L.ALPHA33]
