@@ -19,7 +19,14 @@ With P = dT/dV and L = dT/dOmega, Kirchhoff's equations
 give, splitting the fluid part and allowing A to change (inflation, density) and the air to move:
   (M_rb + A) d(nu)/dt = [F - Omega x P, M - Omega x L - V_r x P_a] - dA/dt nu_r + A d(nu_w)/dt,
 with P = m V + P_a, P_a = A nu_r (linear rows), L = I Omega + L_a, and d(nu_w)/dt the rate of the
-wind seen in body axes, -Omega x w_b + R^T dW/dh dh/dt. With no force, no moment, still air and
+wind seen in body axes, -Omega x w_b + R^T dW/dt. Each canopy i sits in the air at its own place:
+its terms use nu_r,i = (V - w_b,i, Omega) with w_b,i the wind at the canopy's altitude, and
+dW_i/dt = dW/dh (at the canopy) times the canopy's climb rate plus the gust rate (the rate
+following the canopy, which is Kirchhoff's momentum of the relative flow; equivalent to Auton,
+Hunt & Prud'homme, J. Fluid Mech. 197, 1988, with lift coefficient = added-mass coefficient).
+The optional Froude-Krylov force rho V_enc DW/Dt uses the air's own acceleration. The payload's
+aerodynamics and the pitot use the wind at C. The density is taken at C for every canopy (at
+40 m above C it is 0.4 % lower: a deliberate approximation). With no force, no moment, still air and
 constant A this conserves T, |P|, P.L and the inertial impulses exactly (tests/test_conservation.py).
 The matrix keeps three decoupled blocks (u | p | v,r | w,q), solved in closed form.
 """
@@ -136,7 +143,7 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
         Output, d(y)/dt (13).
     aux : numpy.ndarray
         Output diagnostics (``layout.A_*``): qbar Pa, Mach, airspeed m/s, total angle of attack deg,
-        pitot dynamic pressure Pa (nose pitot: 1/2 rho u_axial^2), canopy pull on the payload N.
+        pitot reading Pa (``pitot.pitot_reading``), canopy pull on the payload N.
     par : numpy.ndarray
         Parameter vector (global block used here).
     chutes : numpy.ndarray
@@ -144,7 +151,7 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     cs : numpy.ndarray
         (n_chutes, N_CS) runtime canopy states.
     rt : numpy.ndarray
-        Runtime mass properties (``layout.RT_*``): mass kg, Ixx, Iyy, Izz kg m2.
+        Runtime mass properties (``layout.RT_*``): mass kg, Ixx, Iyy, Izz kg m2, centre-of-mass shift m.
     atm, wmodel, wtab, gtab : atmosphere state, wind model code, wind table, gust table.
     mach_axis, alpha_axis, aero_coef : payload aero table (Mach axis, alpha axis deg, coefficients).
     """
