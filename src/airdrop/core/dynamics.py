@@ -40,7 +40,7 @@ from . import layout as L
 from .aerodynamics import apparent_mass, drag_area, enclosed_volume, payload_aero, viscosity
 from .atmosphere import air
 from .pitot import pitot_reading
-from .wind import gust_and_rate, mean_wind, mean_wind_gradient
+from .wind import W_CONSTANT, W_NONE, gust_and_rate, mean_wind, mean_wind_gradient
 
 R_EARTH_M = 6371008.8  # mean Earth radius (IUGG) for the inverse-square gravity law
 
@@ -223,6 +223,8 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     # canopies, each in the air at its own place: drag (and the optional Froude-Krylov force) at the
     # canopy centre, apparent mass transferred to C with its fluid momentum and wind rate
     nc = chutes.shape[0]
+    # no wind or a constant one without shear: the same mean wind everywhere, no gradient
+    uniform = (wmodel == W_NONE or wmodel == W_CONSTANT) and par[L.G_WIND_SHEAR] == 0.0
     ac = np.zeros(L.N_AC)
     aci = np.zeros(L.N_AC)
     daci = np.zeros(L.N_AC)
@@ -239,7 +241,10 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
         # the canopy point r_i = (-l, 0, 0): its altitude and climb rate
         alt_i = alt + l_cp * rm[2, 0]
         hdot_i = -(rm[2, 0] * u + rm[2, 1] * (v - l_cp * yaw_rate) + rm[2, 2] * (w + l_cp * pitch_rate))
-        mni, mei, gni, gei = mean_wind_gradient(wmodel, par, wtab, alt_i)
+        if uniform:
+            mni, mei, gni, gei = mn, me, 0.0, 0.0
+        else:
+            mni, mei, gni, gei = mean_wind_gradient(wmodel, par, wtab, alt_i)
         wni = mni + gst[0]
         wei = mei + gst[1]
         # dW/dt following the canopy: mean-wind gradient times its climb rate plus the gust rate
