@@ -129,72 +129,6 @@ def transfer_to_cm(alpha, l_cp, acc):
 
 
 @njit(cache=True, error_model="numpy")
-def _canopy_air(l_cp, alt, rm, y, wmodel, par, wtab, gst, mn, me, uniform, vr, dwb):
-    """The air at the canopy point r = (-l, 0, 0): fills ``vr`` with V - w_b (the velocity of C relative
-    to that air, body axes) and ``dwb`` with d(w_b)/dt = -Omega x w_b + R^T dW/dt, dW/dt following the
-    canopy (mean-wind gradient at its altitude times its climb rate, plus the gust rate ``gst[3:]``).
-    Returns the mean-wind gradient (north, east) there, 1/s."""
-    u, v, w = y[L.Y_U], y[L.Y_V], y[L.Y_W]
-    p, q, r = y[L.Y_P], y[L.Y_Q], y[L.Y_R]
-    alt_i = alt + l_cp * rm[2, 0]
-    hdot_i = -(rm[2, 0] * u + rm[2, 1] * (v - l_cp * r) + rm[2, 2] * (w + l_cp * q))
-    if uniform:
-        mni, mei, gni, gei = mn, me, 0.0, 0.0
-    else:
-        mni, mei, gni, gei = mean_wind_gradient(wmodel, par, wtab, alt_i)
-    wn = mni + gst[0]
-    we = mei + gst[1]
-    wd = gst[2]
-    dwn = gni * hdot_i + gst[3]
-    dwe = gei * hdot_i + gst[4]
-    dwd = gst[5]
-    wb0 = rm[0, 0] * wn + rm[1, 0] * we + rm[2, 0] * wd
-    wb1 = rm[0, 1] * wn + rm[1, 1] * we + rm[2, 1] * wd
-    wb2 = rm[0, 2] * wn + rm[1, 2] * we + rm[2, 2] * wd
-    dwb[0] = -(q * wb2 - r * wb1) + rm[0, 0] * dwn + rm[1, 0] * dwe + rm[2, 0] * dwd
-    dwb[1] = -(r * wb0 - p * wb2) + rm[0, 1] * dwn + rm[1, 1] * dwe + rm[2, 1] * dwd
-    dwb[2] = -(p * wb1 - q * wb0) + rm[0, 2] * dwn + rm[1, 2] * dwe + rm[2, 2] * dwd
-    vr[0] = u - wb0
-    vr[1] = v - wb1
-    vr[2] = w - wb2
-    return gni, gei
-
-
-@njit(cache=True, error_model="numpy")
-def _add_froude_krylov(rho_vol, rm, gst, gni, gei, f):
-    """Add the Froude-Krylov force rho V_enc DW/Dt (body axes, N) to ``f``: the pressure gradient that
-    accelerates the air, with the air's own acceleration DW/Dt = dG/dt + w_up dW/dh (Auton, Hunt &
-    Prud'homme, J. Fluid Mech. 197, 1988); the enclosed air's weight cancels its static buoyancy."""
-    an = gst[3] - gst[2] * gni
-    ae = gst[4] - gst[2] * gei
-    ad = gst[5]
-    f[0] += rho_vol * (rm[0, 0] * an + rm[1, 0] * ae + rm[2, 0] * ad)
-    f[1] += rho_vol * (rm[0, 1] * an + rm[1, 1] * ae + rm[2, 1] * ad)
-    f[2] += rho_vol * (rm[0, 2] * an + rm[1, 2] * ae + rm[2, 2] * ad)
-
-
-@njit(cache=True, error_model="numpy")
-def _add_fluid_terms(aci, daci, vr, dwb, p, q, r, rr):
-    """Add one canopy's fluid terms to the right-hand sides ``rr`` (6): with its entries at C ``aci``
-    (rates ``daci``) and nu_r = (vr, Omega), P_a = A nu_r, L_a (la0 = 0):
-    -Omega x P_a - dA/dt nu_r + A d(nu_w)/dt and -Omega x L_a - V_r x P_a - dA/dt nu_r + A d(nu_w)/dt."""
-    a_uu, a_vv, a_vr, a_wq, a_rr = aci[L.AC_UU], aci[L.AC_VV], aci[L.AC_VR], aci[L.AC_WQ], aci[L.AC_RR]
-    d_uu, d_vv, d_vr, d_wq, d_rr = daci[L.AC_UU], daci[L.AC_VV], daci[L.AC_VR], daci[L.AC_WQ], daci[L.AC_RR]
-    vr0, vr1, vr2 = vr[0], vr[1], vr[2]
-    pa0 = a_uu * vr0
-    pa1 = a_vv * vr1 + a_vr * r
-    pa2 = a_vv * vr2 + a_wq * q
-    la1 = a_wq * vr2 + a_rr * q
-    la2 = a_vr * vr1 + a_rr * r
-    rr[0] += -(q * pa2 - r * pa1) - d_uu * vr0 + a_uu * dwb[0]
-    rr[1] += -(r * pa0 - p * pa2) - (d_vv * vr1 + d_vr * r) + a_vv * dwb[1]
-    rr[2] += -(p * pa1 - q * pa0) - (d_vv * vr2 + d_wq * q) + a_vv * dwb[2]
-    rr[3] += -(q * la2 - r * la1) - (vr1 * pa2 - vr2 * pa1)
-    rr[4] += p * la2 - (vr2 * pa0 - vr0 * pa2) - (d_wq * vr2 + d_rr * q) + a_wq * dwb[2]
-    rr[5] += -p * la1 - (vr0 * pa1 - vr1 * pa0) - (d_vr * vr1 + d_rr * r) + a_vr * dwb[1]
-
-
-@njit(cache=True, error_model="numpy")
 def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, alpha_axis, aero_coef):
     """State derivative of the parachute-payload body.
 
@@ -299,16 +233,40 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     cdw = np.zeros((nc, 3))  # rate of that air's velocity, body axes, following the canopy
     cam = np.zeros((nc, 2 * L.N_ALPHA))  # alpha (about the canopy centre) and d(alpha)/dt
     deployed = np.zeros(nc, dtype=np.bool_)
-    rr = np.array([r0, r1, r2, r3, r4, r5])
     for i in range(nc):
         if cs[i, L.CS_DEPLOYED] == 0.0:
             continue
         pc = chutes[i]
         l_cp = pc[L.C_OFFSET]
-        gni, gei = _canopy_air(l_cp, alt, rm, y, wmodel, par, wtab, gst, mn, me, uniform, cva[i], cdw[i])
-        c0 = cva[i, 0]
-        c1 = cva[i, 1] - l_cp * yaw_rate
-        c2 = cva[i, 2] + l_cp * pitch_rate
+        # the canopy point r_i = (-l, 0, 0): its altitude and climb rate
+        alt_i = alt + l_cp * rm[2, 0]
+        hdot_i = -(rm[2, 0] * u + rm[2, 1] * (v - l_cp * yaw_rate) + rm[2, 2] * (w + l_cp * pitch_rate))
+        if uniform:
+            mni, mei, gni, gei = mn, me, 0.0, 0.0
+        else:
+            mni, mei, gni, gei = mean_wind_gradient(wmodel, par, wtab, alt_i)
+        wni = mni + gst[0]
+        wei = mei + gst[1]
+        # dW/dt following the canopy: mean-wind gradient times its climb rate plus the gust rate
+        dwn = gni * hdot_i + gst[3]
+        dwe = gei * hdot_i + gst[4]
+        dwd = gst[5]
+        wb0 = rm[0, 0] * wni + rm[1, 0] * wei + rm[2, 0] * wd
+        wb1 = rm[0, 1] * wni + rm[1, 1] * wei + rm[2, 1] * wd
+        wb2 = rm[0, 2] * wni + rm[1, 2] * wei + rm[2, 2] * wd
+        # d(w_b)/dt = -Omega x w_b + R^T dW/dt
+        cdw[i, 0] = -(pitch_rate * wb2 - yaw_rate * wb1) + rm[0, 0] * dwn + rm[1, 0] * dwe + rm[2, 0] * dwd
+        cdw[i, 1] = -(yaw_rate * wb0 - roll_rate * wb2) + rm[0, 1] * dwn + rm[1, 1] * dwe + rm[2, 1] * dwd
+        cdw[i, 2] = -(roll_rate * wb1 - pitch_rate * wb0) + rm[0, 2] * dwn + rm[1, 2] * dwe + rm[2, 2] * dwd
+        vr0 = u - wb0
+        vr1 = v - wb1
+        vr2 = w - wb2
+        cva[i, 0] = vr0
+        cva[i, 1] = vr1
+        cva[i, 2] = vr2
+        c0 = vr0
+        c1 = vr1 - l_cp * yaw_rate
+        c2 = vr2 + l_cp * pitch_rate
         ci = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
         d0 = 2.0 * math.sqrt(pc[L.C_AREA] / math.pi)
         cds = drag_area(pc, cs[i], t, 0.5 * rho * ci * ci, ci / a_snd, rho * ci * d0 / mu)
@@ -317,12 +275,21 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
         cf[i, 1] = k * c1
         cf[i, 2] = k * c2
         if pc[L.C_FK] != 0.0:
-            _add_froude_krylov(rho * enclosed_volume(pc, cs[i], t), rm, gst, gni, gei, cf[i])
-        rr[0] += cf[i, 0]
-        rr[1] += cf[i, 1]
-        rr[2] += cf[i, 2]
-        rr[4] += l_cp * cf[i, 2]
-        rr[5] -= l_cp * cf[i, 1]
+            # Froude-Krylov: the pressure gradient that accelerates the air, rho V DW/Dt, with the
+            # air's own acceleration DW/Dt = dW/dt|gust + w_up dW/dh (Auton, Hunt & Prud'homme,
+            # J. Fluid Mech. 197, 1988); the enclosed air's weight cancels its static buoyancy
+            kf = rho * enclosed_volume(pc, cs[i], t)
+            an = gst[3] - gst[2] * gni
+            ae = gst[4] - gst[2] * gei
+            ad = gst[5]
+            cf[i, 0] += kf * (rm[0, 0] * an + rm[1, 0] * ae + rm[2, 0] * ad)
+            cf[i, 1] += kf * (rm[0, 1] * an + rm[1, 1] * ae + rm[2, 1] * ad)
+            cf[i, 2] += kf * (rm[0, 2] * an + rm[1, 2] * ae + rm[2, 2] * ad)
+        r0 += cf[i, 0]
+        r1 += cf[i, 1]
+        r2 += cf[i, 2]
+        r4 += l_cp * cf[i, 2]
+        r5 -= l_cp * cf[i, 1]
         am, dam = apparent_mass(pc, cs[i], t, rho, drho_dh * hdot)
         aci[:] = 0.0
         daci[:] = 0.0
@@ -330,11 +297,26 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
         transfer_to_cm(dam, l_cp, daci)
         for j in range(L.N_AC):
             ac[j] += aci[j]
-        _add_fluid_terms(aci, daci, cva[i], cdw[i], roll_rate, pitch_rate, yaw_rate, rr)
+        a_uu, a_vv, a_vr, a_wq, a_rr = aci[L.AC_UU], aci[L.AC_VV], aci[L.AC_VR], aci[L.AC_WQ], aci[L.AC_RR]
+        d_uu, d_vv, d_vr, d_wq, d_rr = daci[L.AC_UU], daci[L.AC_VV], daci[L.AC_VR], daci[L.AC_WQ], daci[L.AC_RR]
+        # this canopy's fluid momenta A_i nu_r,i at C, nu_r,i = (V - w_b,i, Omega)
+        pa0 = a_uu * vr0
+        pa1 = a_vv * vr1 + a_vr * yaw_rate
+        pa2 = a_vv * vr2 + a_wq * pitch_rate
+        la1 = a_wq * vr2 + a_rr * pitch_rate
+        la2 = a_vr * vr1 + a_rr * yaw_rate
+        # -Omega x P_a - dA/dt nu_r + A d(nu_w)/dt;  -Omega x L_a - V_r x P_a - ... (la0 = 0)
+        r0 += -(pitch_rate * pa2 - yaw_rate * pa1) - d_uu * vr0 + a_uu * cdw[i, 0]
+        r1 += -(yaw_rate * pa0 - roll_rate * pa2) - (d_vv * vr1 + d_vr * yaw_rate) + a_vv * cdw[i, 1]
+        r2 += -(roll_rate * pa1 - pitch_rate * pa0) - (d_vv * vr2 + d_wq * pitch_rate) + a_vv * cdw[i, 2]
+        r3 += -(pitch_rate * la2 - yaw_rate * la1) - (vr1 * pa2 - vr2 * pa1)
+        r4 += (roll_rate * la2 - (vr2 * pa0 - vr0 * pa2)
+               - (d_wq * vr2 + d_rr * pitch_rate) + a_wq * cdw[i, 2])
+        r5 += (-roll_rate * la1 - (vr0 * pa1 - vr1 * pa0)
+               - (d_vr * vr1 + d_rr * yaw_rate) + a_vr * cdw[i, 1])
         cam[i, :L.N_ALPHA] = am
         cam[i, L.N_ALPHA:] = dam
         deployed[i] = True
-    r0, r1, r2, r3, r4, r5 = rr[0], rr[1], rr[2], rr[3], rr[4], rr[5]
     a_uu, a_vv, a_vr, a_wq, a_rr = ac[L.AC_UU], ac[L.AC_VV], ac[L.AC_VR], ac[L.AC_WQ], ac[L.AC_RR]
     du = r0 / (m + a_uu)
     dp = r3 / ixx
