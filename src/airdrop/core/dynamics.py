@@ -19,7 +19,14 @@ With P = dT/dV and L = dT/dOmega, Kirchhoff's equations
 give, splitting the fluid part and allowing A to change (inflation, density) and the air to move:
   (M_rb + A) d(nu)/dt = [F - Omega x P, M - Omega x L - V_r x P_a] - dA/dt nu_r + A d(nu_w)/dt,
 with P = m V + P_a, P_a = A nu_r (linear rows), L = I Omega + L_a, and d(nu_w)/dt the rate of the
-wind seen in body axes, -Omega x w_b + R^T dW/dh dh/dt. With no force, no moment, still air and
+wind seen in body axes, -Omega x w_b + R^T dW/dt. Each canopy i sits in the air at its own place:
+its terms use nu_r,i = (V - w_b,i, Omega) with w_b,i the wind at the canopy's altitude, and
+dW_i/dt = dW/dh (at the canopy) times the canopy's climb rate plus the gust rate (the rate
+following the canopy, which is Kirchhoff's momentum of the relative flow; equivalent to Auton,
+Hunt & Prud'homme, J. Fluid Mech. 197, 1988, with lift coefficient = added-mass coefficient).
+The optional Froude-Krylov force rho V_enc DW/Dt uses the air's own acceleration. The payload's
+aerodynamics and the pitot use the wind at C. The density is taken at C for every canopy (at
+40 m above C it is 0.4 % lower: a deliberate approximation). With no force, no moment, still air and
 constant A this conserves T, |P|, P.L and the inertial impulses exactly (tests/test_conservation.py).
 The matrix keeps three decoupled blocks (u | p | v,r | w,q), solved in closed form.
 At an event that adds apparent mass at once (an instant deploy or disreef), `opening_impulse`
@@ -36,7 +43,7 @@ from .aerodynamics import apparent_mass, drag_area, enclosed_volume, opening, pa
 from .atmosphere import air
 from .pitot import pitot_reading
 from .riser import elastic_loads
-from .wind import gust_and_rate, mean_wind, mean_wind_gradient, wind_ned
+from .wind import W_CONSTANT, W_NONE, gust_and_rate, mean_wind, mean_wind_gradient, wind_ned
 
 R_EARTH_M = 6371008.8  # mean Earth radius (IUGG) for the inverse-square gravity law
 
@@ -149,7 +156,7 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
         Output, d(y)/dt (13).
     aux : numpy.ndarray
         Output diagnostics (``layout.A_*``): qbar Pa, Mach, airspeed m/s, total angle of attack deg,
-        pitot dynamic pressure Pa (nose pitot: 1/2 rho u_axial^2), canopy pull on the payload N.
+        pitot reading Pa (``pitot.pitot_reading``), canopy pull on the payload N.
     par : numpy.ndarray
         Parameter vector (global block used here).
     chutes : numpy.ndarray
@@ -157,7 +164,7 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     cs : numpy.ndarray
         (n_chutes, N_CS) runtime canopy states.
     rt : numpy.ndarray
-        Runtime mass properties (``layout.RT_*``): mass kg, Ixx, Iyy, Izz kg m2.
+        Runtime mass properties (``layout.RT_*``): mass kg, Ixx, Iyy, Izz kg m2, centre-of-mass shift m.
     atm, wmodel, wtab, gtab : atmosphere state, wind model code, wind table, gust table.
     mach_axis, alpha_axis, aero_coef : payload aero table (Mach axis, alpha axis deg, coefficients).
     """
@@ -229,6 +236,8 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     # canopies, each in the air at its own place: drag (and the optional Froude-Krylov force) at the
     # canopy centre, apparent mass transferred to C with its fluid momentum and wind rate
     nc = chutes.shape[0]
+    # no wind or a constant one without shear: the same mean wind everywhere, no gradient
+    uniform = (wmodel == W_NONE or wmodel == W_CONSTANT) and par[L.G_WIND_SHEAR] == 0.0
     ac = np.zeros(L.N_AC)
     aci = np.zeros(L.N_AC)
     daci = np.zeros(L.N_AC)
@@ -245,7 +254,10 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
         # the canopy point r_i = (-l, 0, 0): its altitude and climb rate
         alt_i = alt + l_cp * rm[2, 0]
         hdot_i = -(rm[2, 0] * u + rm[2, 1] * (v - l_cp * yaw_rate) + rm[2, 2] * (w + l_cp * pitch_rate))
-        mni, mei, gni, gei = mean_wind_gradient(wmodel, par, wtab, alt_i)
+        if uniform:
+            mni, mei, gni, gei = mn, me, 0.0, 0.0
+        else:
+            mni, mei, gni, gei = mean_wind_gradient(wmodel, par, wtab, alt_i)
         wni = mni + gst[0]
         wei = mei + gst[1]
         # dW/dt following the canopy: mean-wind gradient times its climb rate plus the gust rate
