@@ -181,7 +181,8 @@ def test_post_hook_identifies_a_sensor_bias_with_the_scenario_parameter():
     assert r.shape == (2, t.size) and abs(np.mean(r[0])) < 0.05 and np.mean(r[1]) == pytest.approx(-0.8, abs=0.05)
 
 
-def test_simulated_channels_are_nan_after_landing():
+def test_flights_continue_past_the_ground_kinematically():
+    """A model that lands before the data end keeps finite, smooth residuals (continued at its landing velocity)."""
     scen = validate_data(reference_drop(**{"release.altitude_m": 60.0}))
     comp = compile_scenario(scen)
     t = np.arange(0.0, 30.0, 0.5)
@@ -189,13 +190,31 @@ def test_simulated_channels_are_nan_after_landing():
     prob = make_problem(comp, df, [("parachutes.main.cd", 0.5, 1.5)], ["altitude_m"], n_jobs=1)
     assert prob.comp.opts[L.O_MAX_TIME] == pytest.approx(29.5, abs=1e-5)
     sim = simulate_channels(prob, [[0.8], [1.2]])
-    assert sim.shape == (2, t.size, 1)
-    reached = np.isfinite(sim[:, :, 0])
-    assert reached[:, 0].all() and not reached[:, -1].any()  # lands after ~7-9 s
-    assert np.all(np.diff(reached.astype(int), axis=1) <= 0)  # reached, then not
-    assert reached[1].sum() > reached[0].sum()  # the larger canopy falls slower
-    with pytest.raises(InputError, match="does not reach the data at t = "):
-        identify_problem(prob, x0=[0.8])  # data after the landing: a clear error, not a NaN fit
+    assert sim.shape == (2, t.size, 1) and np.isfinite(sim).all()
+    after = t > 20.0  # both land after ~7-9 s
+    for i in range(2):
+        z = sim[i, after, 0]
+        assert z[-1] < -50.0  # below the ground, falling on
+        slope = np.diff(z) / 0.5
+        assert np.ptp(slope) < 1e-9  # a straight line: constant landing descent rate
+    # the larger canopy falls slower, so it is higher at every time after the first landing
+    assert np.all(sim[1, after, 0] > sim[0, after, 0])
+
+
+def test_identify_is_not_held_by_the_landing_time():
+    """Truth (independent point mass) falls slower than the model; the fit must not stop where the model lands at the last point."""
+    from truth import scenario, truth_flight
+
+    d = truth_flight(cds=0.8 * 25 * 1.25, noise={"altitude_m": 2.0}, seed=4, sample_dt=2.0)
+    df = pd.DataFrame(d)[["time_s", "altitude_m"]]
+    comp = compile_scenario(validate_data(scenario()))
+    prob = make_problem(comp, df, [("parachutes.main.cd", 0.4, 2.0)], ["altitude_m"], sigma={"altitude_m": 2.0}, n_jobs=1)
+    start = simulate_channels(prob, [[0.8]])[0, :, 0]
+    assert start[-1] < -100.0  # the scenario as given lands well before the data end
+    res = identify_problem(prob, x0=[0.8])
+    cd = res["parameters"]["parachutes.main.cd"]
+    assert cd["value"] == pytest.approx(1.0, rel=0.01)  # the hidden 25 % more drag area
+    assert res["at_bound"] == [] and res["rmse"]["altitude_m"] < 3.0
 
 
 def test_identification_section_is_validated():

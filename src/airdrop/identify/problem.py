@@ -31,13 +31,12 @@ from ..scenario.compile import Compiled, parameter_slot, run_batch
 from .data import CHANNELS, data_channels
 from .optimisers import identify
 from .options import StageSpec, check_bounds
+from .sampling import CONTINUATION, fly_sampled
 
 PAPER_GA = {"population": 100, "generations": 100, "crossover": 0.7, "mutation": 0.001}
 """Genetic-algorithm settings of Cao & Wei (2020, sec. 4.2)."""
 PARALLEL_MIN_S = 0.03  # a batch is split across processes only if it would take longer in-process
 # (a joblib/loky dispatch costs ~10 ms on the 2-core CI machine: measured in benchmarks/bench_identify.py)
-_OK_STATUS = (L.STATUS_LANDED, L.STATUS_TIME_LIMIT)
-_TRAJ_INDEX = {c: i for i, c in enumerate(L.TRAJ_COLUMNS)}
 
 
 @dataclass
@@ -215,24 +214,6 @@ def make_problem(comp: Compiled, data: pd.DataFrame, params: list[tuple[str, flo
                    slots=np.array(slots, dtype=int), n_jobs=int(n_jobs if n_jobs is not None else min(2, os.cpu_count() or 1)))
 
 
-def fly_sampled(comp: Compiled, P: np.ndarray, times: np.ndarray, channels) -> np.ndarray:
-    """Fly the parameter rows ``P`` and sample ``channels`` at ``times``.
-
-    Returns
-    -------
-    ndarray, (n, n_t, n_channels)
-        NaN at times not reached (after landing) and for flights that failed (diverged, step cap).
-    """
-    cols = [_TRAJ_INDEX[c] for c in channels]
-    summ, _, trajs, rows = run_batch(comp, P, t_out=times, event_rows=False)
-    out = trajs[:, :times.size][:, :, cols].copy()
-    for i in range(out.shape[0]):
-        out[i, rows[i]:] = np.nan
-        if summ[i, L.S_STATUS] not in _OK_STATUS:
-            out[i] = np.nan
-    return out
-
-
 def _kernel_fields(comp: Compiled) -> dict:
     """The arrays the kernels need (sending a whole Compiled through loky costs ~30-50 ms a call)."""
     return {f.name: getattr(comp, f.name) for f in dataclasses.fields(comp) if f.name not in ("scenario", "base_dir")}
@@ -274,7 +255,8 @@ def simulate_channels(problem: Problem, X) -> np.ndarray:
     Returns
     -------
     ndarray, (n, n_t, n_channels)
-        At ``problem.times``, after the ``post`` hook; NaN where not reached.
+        At ``problem.times``, after the ``post`` hook; continued past a landing
+        (:mod:`airdrop.identify.sampling`); NaN for failed flights.
     """
     X = np.atleast_2d(np.asarray(X, dtype=float))
     if X.shape[1] != problem.lower.size:
@@ -308,7 +290,7 @@ def residual_batch(problem: Problem, weighted: bool = False) -> Callable[[np.nda
 
     The order is channel-major and time-ordered within a channel (``problem.channel_slices``).
     Raw residuals are in channel units; ``weighted=True`` divides by ``problem.sigma`` (all
-    channels must then have one). NaN where a flight did not reach the time.
+    channels must then have one). NaN for failed flights.
     """
     mask = problem.mask
     order = [np.flatnonzero(mask[:, j]) for j in range(len(problem.channels))]
@@ -401,7 +383,7 @@ def identify_problem(problem: Problem, *, seed: int = 0, ga_options: dict | None
         "evaluations": int(problem.evaluations - ev0),
         "method": {"search": "genetic algorithm" if ga_info else "none (x0 given)",
                    "local": "bounded least squares (trust-region reflective), channels weighted by 1/sigma",
-                   "uncertainty": res["method"], "diff_step": problem.diff_step},
+                   "uncertainty": res["method"], "diff_step": problem.diff_step, "after_landing": CONTINUATION},
         "ga": ga_info,
         "refine": res["refine"],
         "elapsed_s": round(time.perf_counter() - t0, 3),
@@ -464,6 +446,20 @@ def identify_stages(comp: Compiled, data: pd.DataFrame, stages: list[StageSpec],
     return results, p
 
 
+def _search_text(results: list[dict]) -> str:
+    """The global search as it actually ran, per stage (population, generations, rates, seed)."""
+    parts = []
+    for r in results:
+        g = r.get("ga")
+        if not g:
+            parts.append(f"{r['name']}: none (x0 given)")
+            continue
+        parts.append(f"{r['name']}: population {g['population']}, generations {g['generations']}, crossover "
+                     f"{g['crossover']}, mutation {g['mutation']}, seed {g['seed']}")
+    return "genetic algorithm (Cao & Wei 2020; their settings are " + \
+        f"{PAPER_GA['population']} x {PAPER_GA['generations']}) as run: " + "; ".join(parts)
+
+
 def _windows_text(results) -> dict:
     return {r["name"]: r["window"] for r in results}
 
@@ -499,7 +495,9 @@ def final_fit_table(comp: Compiled, p: np.ndarray, data: pd.DataFrame, stages: l
     times = d["time_s"].to_numpy(float)
     opts = comp.opts.copy()
     opts[L.O_MAX_TIME] = min(opts[L.O_MAX_TIME], float(times[-1]) + 1e-6)
-    sim = fly_sampled(dataclasses.replace(comp, opts=opts), p[None, :], np.ascontiguousarray(times), chans)[0]
+    wcomp = dataclasses.replace(comp, opts=opts)
+    sim = fly_sampled(wcomp, p[None, :], np.ascontiguousarray(times), chans)[0]
+    flown = np.isfinite(fly_sampled(wcomp, p[None, :], np.ascontiguousarray(times), chans[:1], continued=False)[0, :, 0])
     df = pd.DataFrame({"time_s": times})
     for j, c in enumerate(chans):
         meas = d[c].to_numpy(dtype=float, na_value=np.nan)
@@ -509,6 +507,7 @@ def final_fit_table(comp: Compiled, p: np.ndarray, data: pd.DataFrame, stages: l
         inside = [s.name for s in stages if s.window is None or s.window[0] <= t <= s.window[1]]
         label.append(",".join(inside))
     df["stages"] = label
+    df["after_simulated_landing"] = ~flown  # continued kinematically (airdrop.identify.sampling)
     return df
 
 
@@ -574,10 +573,10 @@ def run_identify(scenario_path, data_path, params: list[str] | None, channels: l
     fit = final_fit_table(comp, p, data, stages)
     summary = {"scenario": scen.name, "data": str(data_path), "seed": seed, **combined_result(results),
                "rmse": channel_rmse(fit, stages),
-               "method": {"search": f"genetic algorithm (Cao & Wei 2020), defaults {PAPER_GA}",
+               "method": {"search": _search_text(results),
                           "local": "bounded least squares (trust-region reflective), channels weighted by 1/sigma",
                           "uncertainty": results[0]["method"]["uncertainty"],
-                          "staged": len(results) > 1},
+                          "after_landing": CONTINUATION, "staged": len(results) > 1},
                "stages": results, "elapsed_s": round(time.perf_counter() - t0, 3)}
     write_parquet(out / "fit.parquet", fit)
     if plots:
