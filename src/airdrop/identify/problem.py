@@ -27,7 +27,7 @@ import pandas as pd
 
 from ..core import layout as L
 from ..errors import InputError
-from ..scenario.compile import Compiled, parameter_slot, run_batch
+from ..scenario.compile import Compiled, parameter_slot
 from .data import CHANNELS, data_channels
 from .optimisers import identify
 from .options import StageSpec, check_bounds
