@@ -51,7 +51,7 @@ def run_case(truth_kw, scen_kw, channels, seed=1):
 @pytest.mark.parametrize("case", list(CASES))
 def test_hidden_effect_is_named(case):
     res = run_case(*CASES[case])
-    assert res["cause"] == EXPECTED[case], [(e["effect"], e["delta_bic"]) for e in res["effects"]]
+    assert res["cause"] == EXPECTED[case], [(e["effect"], e["minus2_ln_bayes"]) for e in res["effects"]]
     if case == "control":
         assert res["effects"] == []
         assert res["gain"]["rmse_ratio"] == pytest.approx(1.0)
@@ -59,7 +59,7 @@ def test_hidden_effect_is_named(case):
     assert res["gain"]["rmse_ratio"] < 0.5
     assert res["gain"]["holdout_rmse_ratio"] < 0.8
     first = res["effects"][0]
-    assert first["delta_bic"] < -10 and first["holdout_rmse_after"] < first["holdout_rmse_before"]
+    assert first["minus2_ln_bayes"] < -10 and first["holdout_rmse_after"] < first["holdout_rmse_before"]
     # the residual misfit left is noise-level
     assert res["extended"]["rmse_pooled_noise_units"] < 1.3
     # the fitted values are the hidden ones
@@ -103,7 +103,7 @@ def test_cli_outputs_and_extended_scenario_explains_the_data(tmp_path):
     for key in ("effects", "baseline", "extended", "gain"):
         assert key in res
     e = res["effects"][0]
-    for key in ("effect", "parameters", "delta_bic", "rmse_before", "rmse_after", "holdout_rmse_before", "holdout_rmse_after"):
+    for key in ("effect", "parameters", "minus2_ln_bayes", "rmse_before", "rmse_after", "holdout_rmse_before", "holdout_rmse_after"):
         assert key in e
     report = (tmp_path / "d" / "report.md").read_text()
     assert "sensor_bias" in report and "noise" in report

@@ -6,22 +6,26 @@
 2. Candidates (:mod:`airdrop.diagnose.effects`): each physical effect is switched on and its few
    parameters fitted by bounded least squares (:func:`airdrop.identify.optimisers.refine`) with the
    effects already accepted held at their values; the chosen one is then refitted jointly with them.
-3. Scoring: the Bayesian information criterion with the noise known per channel,
-   BIC = chi^2 + k ln n (Schwarz 1978), and the RMSE on held-out data: the record is cut into 8
-   consecutive blocks of equal sample counts, the candidate is fitted on the even blocks and scored on the odd ones. An effect is
-   accepted when it lowers the BIC by more than 10 ("very strong" evidence, Kass & Raftery 1995),
-   lowers the held-out RMSE by at least 5 % and the misfit exceeds the noise (held-out RMSE > 1.1
-   noise sigmas). Effects are added greedily while one pays off, so two real effects can both be
-   found. Candidates that explain the data equally well (held-out RMSE within 2 % of the best) are
-   tied: the lowest BIC among them is taken and the others are reported as indistinguishable;
-   parameters the data cannot separate are reported as unidentifiable.
+3. Scoring (:mod:`airdrop.diagnose.scoring`): a Laplace Bayes factor under an AR(1), scale-profiled
+   likelihood per channel and Gaussian priors on the inputs (:mod:`airdrop.diagnose.priors`: the
+   scenario's ``dispersions:`` or documented defaults), and the RMSE on held-out data: the record
+   is cut into 8 consecutive blocks of equal sample counts, the candidate is fitted on the even
+   blocks and scored on the odd ones. An effect is accepted when its parameters are identified by
+   these channels (else it is reported as not identifiable, with the channel that would identify
+   it), none ends at a search limit, -2 ln B < -10 ("very strong" evidence, Kass & Raftery 1995),
+   it lowers the held-out RMSE by at least 5 % and the misfit exceeds the noise (held-out RMSE >
+   1.1 noise sigmas). Effects are added greedily while one pays off, so two real effects can both
+   be found. Candidates within 2 % of the best held-out RMSE are tied: the posterior odds decide
+   (reported), and a sensor fault is named only when no physical effect is tied with it.
+4. Flights that land before the data end are continued past the ground at their landing velocity
+   (:mod:`airdrop.identify.sampling`): residuals stay finite and smooth and the baseline is scored
+   exactly like every candidate, so the extended model's misfit is never above the baseline's.
 
 Noise sigmas come from the data themselves (second differences, robust), or are given.
 """
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import json
 import math
@@ -32,18 +36,35 @@ import numpy as np
 
 from ..core import layout as L
 from ..errors import InputError
-from ..identify.optimisers import parameter_uncertainty, refine
+from ..identify.optimisers import parameter_uncertainty
 from ..identify.problem import fly_sampled
-from ..scenario import scenario_dict, set_path, validate_data
+from ..identify.sampling import CONTINUATION
+from ..scenario import scenario_dict, validate_data
 from ..scenario.compile import compile_scenario
-from .effects import Candidate, apply_sensors, catalogue, sensors_from_scenario
+from .effects import IDENTIFIED_BY, apply_sensors, catalogue, sensors_from_scenario
+from .priors import Priors
+from .priors import __doc__ as _PRIORS_DOC
+from .report import report_text
+from .residuals import _stage_and_state, describe_residuals
+from .scoring import IDENTIFIED_MIN_EIG, Likelihood
+from .search import (
+    AMBIGUOUS,
+    BAYES_MIN,
+    HOLDOUT_MIN_GAIN,
+    NOISE_FLOOR,
+    Joint,
+    choose,
+    odds,
+    options,
+    screen,
+    spec_key,
+    write_values,
+)
 
 N_BLOCKS = 8
-BIC_MIN_DROP = 10.0
-HOLDOUT_MIN_GAIN = 0.05
-NOISE_FLOOR = 1.1
-AMBIGUOUS = 0.02
 MAX_EFFECTS = 3
+PRIORS_TEXT = "Gaussian, centred on the scenario's values; sigma from dispersions: or the defaults: " + \
+    " ".join(_PRIORS_DOC.split("Default sigmas")[1].split())
 
 
 # Noise floors: the finest resolution a flight record can claim per channel (GPS and baro
@@ -87,6 +108,7 @@ class Fitter:
         block = (N_BLOCKS * np.arange(times.size)) // times.size
         self.train_rows = block % 2 == 0
         self.raw = raw
+        self.ground = float(raw["environment"].get("ground_altitude_m", 0.0))
         self.evaluations = 0
         self.penalty = 1e3
         self.pool = None
@@ -124,9 +146,9 @@ class Fitter:
         keep = [i for i, n in enumerate(names) if n not in extras]
         if keep:
             sim = apply_sensors(self.times, sim, self.channels, [names[i] for i in keep],
-                                np.repeat(vals[:, keep], sim.shape[0], axis=0))
+                                np.repeat(vals[:, keep], sim.shape[0], axis=0), self.ground)
         if extras:
-            sim = apply_sensors(self.times, sim, self.channels, extras, X[:, ns:])
+            sim = apply_sensors(self.times, sim, self.channels, extras, X[:, ns:], self.ground)
         return sim
 
     def residuals(self, sim: np.ndarray, rows=None) -> np.ndarray:
@@ -140,126 +162,24 @@ class Fitter:
     def chi2(self, sim, rows=None) -> float:
         return float(np.sum(self.residuals(sim, rows) ** 2))
 
-    def fit(self, raw: dict, params: list, extras: list, rows=None, starts=None, max_nfev=50):
-        """Fit (path, lo, hi, start) + (name, lo, hi, start) parameters; returns (x, chi2, jac, resid)."""
-        comp = self.compile(raw)
-        paths = [p[0] for p in params]
-        names = [e[0] for e in extras]
-        lo = np.array([p[1] for p in params + extras], float)
-        hi = np.array([p[2] for p in params + extras], float)
-        x0 = np.array([p[3] for p in params + extras], float)
-
-        def batch(X):
-            return self.residuals(self.simulate(raw, comp, paths, names, X), rows)
-
-        # start just inside the box: the trust-region reflective method scales a variable by its
-        # distance to an active bound, so a start exactly on one (a lag of 0) would never move
-        inset = 1e-3 * (hi - lo)
-        tries = [np.clip(x0, lo + inset, hi - inset)] + list(starts or [])
-        best = None
-        for x in tries:
-            res = refine(None, x, lo, hi, residual_batch=batch, max_nfev=max_nfev, diff_step=1e-3)
-            c = float(np.sum(res.residuals ** 2))
-            if best is None or c < best[1]:
-                best = (res.x, c, res.jac, res.residuals)
-        return best
-
-    def holdout_rmse(self, raw, params, extras, x) -> float:
-        comp = self.compile(raw)
-        sim = self.simulate(raw, comp, [p[0] for p in params], [e[0] for e in extras], np.asarray(x)[None])
-        hold = ~self.train_rows
-        m = int((self.mask & hold[:, None]).sum())
-        return math.sqrt(self.chi2(sim, hold) / max(m, 1))
-
-
-def _stage_and_state(comp, times):
-    """Stage names, altitude and qbar of the nominal flight at the data times, and its event times."""
-    from ..scenario.compile import run_batch
-
-    _, ev, trajs, rows = run_batch(comp, comp.p[None], t_out=times, event_rows=False)
-    tr = trajs[0, :times.size].copy()
-    tr[rows[0]:] = np.nan
-    col = {c: k for k, c in enumerate(L.TRAJ_COLUMNS)}
-    stage = tr[:, col["stage"]]
-    stage_idx = np.where(np.isfinite(stage), stage, -1).astype(int)
-    names = np.array(comp.stage_names + ["(after the flight ended)"], dtype=object)
-    fired = {name: ev[0, i, L.R_TIME] for i, name in enumerate(comp.event_names) if ev[0, i, L.R_FIRED] == 1.0}
-    return names[stage_idx], tr[:, col["altitude_m"]], tr[:, col["qbar_pa"]], fired
-
-
-def describe_residuals(times, resid, channels, sigma, stages, alt, qbar) -> dict:
-    """Per channel: RMSE, bias, where it concentrates, and whether it is structured."""
-    from scipy.stats import spearmanr
-    from statsmodels.stats.diagnostic import acorr_ljungbox
-
-    out = {}
-    for j, ch in enumerate(channels):
-        r = resid[:, j]
-        good = np.isfinite(r)
-        rg = r[good]
-        if rg.size < 3:
-            out[ch] = {"n": int(rg.size), "reason": "too few points"}
-            continue
-        d = {"n": int(rg.size), "rmse": float(np.sqrt(np.mean(rg ** 2))), "bias": float(np.mean(rg)),
-             "noise_sigma": float(sigma[j]), "rmse_over_noise": float(np.sqrt(np.mean(rg ** 2)) / sigma[j])}
-        by_stage = {}
-        for s in dict.fromkeys(stages[good]):
-            sel = good & (stages == s)
-            by_stage[str(s)] = {"n": int(sel.sum()), "rmse": float(np.sqrt(np.mean(r[sel] ** 2))), "bias": float(np.mean(r[sel]))}
-        d["by_stage"] = by_stage
-        fa = good & np.isfinite(alt)
-        if fa.sum() >= 10:
-            edges = np.quantile(alt[fa], np.linspace(0, 1, 6))
-            bands = []
-            for a, b in zip(edges[:-1], edges[1:]):
-                sel = fa & (alt >= a) & (alt <= b)
-                bands.append({"altitude_m": [float(a), float(b)], "rmse": float(np.sqrt(np.mean(r[sel] ** 2))),
-                              "bias": float(np.mean(r[sel]))})
-            d["by_altitude_band"] = bands
-        thirds = np.array_split(np.flatnonzero(good), 3)
-        d["by_time"] = [{"time_s": [float(times[i[0]]), float(times[i[-1]])], "rmse": float(np.sqrt(np.mean(r[i] ** 2))),
-                         "bias": float(np.mean(r[i]))} for i in thirds if i.size]
-        lags = int(min(10, max(1, rg.size // 5)))
-        lb = acorr_ljungbox(rg, lags=[lags])
-        d["ljung_box"] = {"lag": lags, "stat": float(lb["lb_stat"].iloc[0]), "p": float(lb["lb_pvalue"].iloc[0])}
-        d["lag1_autocorrelation"] = float(np.corrcoef(rg[:-1], rg[1:])[0, 1]) if np.std(rg) > 0 else 0.0
-        trends = {}
-        for name, x in (("altitude_m", alt), ("qbar_pa", qbar), ("time_s", times)):
-            sel = good & np.isfinite(x)
-            if sel.sum() >= 10 and np.std(x[sel]) > 0:
-                rho, p = spearmanr(x[sel], r[sel])
-                slope = np.polyfit(x[sel], r[sel], 1)[0]
-                trends[name] = {"spearman_rho": float(rho), "p": float(p), "slope_per_unit": float(slope)}
-        d["trends"] = trends
-        d["structured"] = bool(d["ljung_box"]["p"] < 0.01 or any(v["p"] < 0.01 for v in trends.values()))
-        out[ch] = d
-    return out
-
-
-def _apply_values(raw: dict, cands: list[Candidate], params, extras, x) -> dict:
-    """The scenario mapping with the effects switched on and the fitted values written in."""
-    data = copy.deepcopy(raw)
-    for c in cands:
-        c.apply(data)
-    for (path, *_), v in zip(params, x[:len(params)]):
-        set_path(data, path, float(v))
-    for (name, *_), v in zip(extras, x[len(params):]):
-        _, ch, kind = name.split(".")
-        data.setdefault("sensors", {}).setdefault(ch, {})[kind] = float(v)
-    return data
-
 
 def _pooled(chi2, n) -> float:
     return math.sqrt(chi2 / max(n, 1))
 
 
-def diagnose(raw: dict, base: Path, data, channels: list[str], sigma: dict | None = None, seed: int = 0,
-             max_effects: int = MAX_EFFECTS, progress=None) -> dict:
-    """Diagnose a scenario (plain mapping with defaults) against measured data.
+@dataclasses.dataclass
+class FlightSetup:
+    """One flight prepared for the diagnosis: its fitter, baseline and candidate effects."""
 
-    Returns a dict with the diagnosis.json content plus ``_extended_raw`` (the extended scenario
-    mapping) and ``_frames`` (times, data, baseline and extended simulations) for outputs and plots.
-    """
+    name: str
+    raw: dict
+    fitter: Fitter
+    sim0: np.ndarray
+    baseline: dict
+    catalogue: list
+
+
+def _setup(raw: dict, base: Path, data, channels: list[str], sigma: dict | None, name: str) -> FlightSetup:
     t_all = data["time_s"].to_numpy(float)
     sel = t_all >= 0.0
     times = np.ascontiguousarray(t_all[sel])
@@ -267,26 +187,21 @@ def diagnose(raw: dict, base: Path, data, channels: list[str], sigma: dict | Non
     keep = np.isfinite(values).any(axis=1)
     times, values = times[keep], values[keep]
     if times.size < 20:
-        raise InputError(f"diagnose: {times.size} data rows from release on; need at least 20")
+        raise InputError(f"diagnose: {name}: {times.size} data rows from release on; need at least 20")
     sig = np.array([float((sigma or {}).get(c, max(noise_sigma(times, values[:, j]), NOISE_FLOORS.get(c, 0.0))))
                     for j, c in enumerate(channels)])
     if not np.all(np.isfinite(sig)) or np.any(sig <= 0):
         bad = [c for c, s in zip(channels, sig) if not (np.isfinite(s) and s > 0)]
-        raise InputError(f"diagnose: cannot estimate the noise of {', '.join(bad)}; give --sigma CHANNEL=VALUE")
+        raise InputError(f"diagnose: {name}: cannot estimate the noise of {', '.join(bad)}; give --sigma CHANNEL=VALUE")
     fit = Fitter(raw, base, times, values, channels, sig)
     comp0 = fit.compile(raw)
     sim0 = fit.simulate(raw, comp0, [], [], np.zeros((1, 0)))
-    chi2_0 = fit.chi2(sim0)
+    # failed flights (never a landing: flights continue past the ground) cost a fixed finite
+    # penalty, set once before anything is scored, the same for the baseline and every candidate
     fit.penalty = 10.0 * max(1e3, float(np.nanmax(np.abs((sim0[0] - values) / sig))))
-    hold = ~fit.train_rows
-    n_hold = int((fit.mask & hold[:, None]).sum())
-    hold_0 = math.sqrt(fit.chi2(sim0, hold) / max(n_hold, 1))
     stages, alt, qbar, fired = _stage_and_state(comp0, times)
-    resid0 = sim0[0] - values
-    baseline_desc = describe_residuals(times, resid0, channels, sig, stages, alt, qbar)
-
-    # which parachutes matter for these data
-    active, opened = [], []
+    baseline_desc = describe_residuals(times, sim0[0] - values, channels, sig, stages, alt, qbar)
+    active, opened = [], []  # which parachutes matter for these data
     for e in raw.get("sequence", []):
         if e["name"] in fired and fired[e["name"]] <= times[-1]:
             for ch in e.get("deploy", []):
@@ -298,181 +213,199 @@ def diagnose(raw: dict, base: Path, data, channels: list[str], sigma: dict | Non
     alt_ref = values[:, channels.index("altitude_m")] if "altitude_m" in channels else alt
     cands = catalogue(raw, comp0, channels, alt_ref[np.isfinite(alt_ref)] if np.isfinite(alt_ref).any() else alt, ranges,
                       active, opened)
+    return FlightSetup(name, raw, fit, sim0, baseline_desc, cands)
 
+
+def diagnose(raw: dict, base: Path, data, channels: list[str], sigma: dict | None = None, seed: int = 0,
+             max_effects: int = MAX_EFFECTS, progress=None) -> dict:
+    """Diagnose a scenario (plain mapping with defaults) against measured data (one flight).
+
+    Returns a dict with the diagnosis.json content plus ``_extended_raw`` (the extended scenario
+    mapping) and ``_frames`` (times, data, baseline and extended simulations) for outputs and plots.
+    """
+    res = diagnose_flights([(raw, base, data, "flight")], channels, sigma=sigma, max_effects=max_effects,
+                           progress=progress)
+    res["_extended_raw"] = res.pop("_extended_raws")[0]
+    res["_frames"] = res.pop("_frames_all")[0]
+    return res
+
+
+def diagnose_flights(flights: list[tuple], channels: list[str], sigma: dict | None = None,
+                     max_effects: int = MAX_EFFECTS, progress=None) -> dict:
+    """Diagnose several flights at once: ``flights`` are (raw, base, data, name).
+
+    Hardware effects share their parameters across the flights; the day and the instruments are
+    per flight (:mod:`airdrop.diagnose.search`). The channels must be in every flight's data.
+    """
+    setups = [_setup(raw, base, data, channels, sigma, name) for raw, base, data, name in flights]
     from joblib import Parallel
 
     with Parallel(n_jobs=min(2, os.cpu_count() or 1), backend="loky") as pool:
-        fit.pool = pool if (os.cpu_count() or 1) > 1 else None
+        for s in setups:
+            s.fitter.pool = pool if (os.cpu_count() or 1) > 1 else None
         try:
-            return _greedy(raw, fit, cands, channels, values, sig, times, chi2_0, hold_0, baseline_desc, sim0,
-                           max_effects, progress)
+            return _greedy(setups, channels, max_effects, progress)
         finally:
-            fit.pool = None
+            for s in setups:
+                s.fitter.pool = None
 
 
-def _greedy(raw, fit, cands, channels, values, sig, times, chi2_0, hold_0, baseline_desc, sim0, max_effects, progress):
-    """Add effects while one pays off; the result dict of :func:`diagnose`."""
-    accepted: list[dict] = []
-    acc_cands: list[Candidate] = []
-    params: list = []
-    extras: list = []
+def _round_results(joint, raws, opts, lik, priors, chi2_cur, hold_cur, taken, accepted_effects):
+    results = []
+    for opt in opts:
+        if (opt.effect, opt.scope) in accepted_effects:
+            continue
+        if taken & {spec_key(s) for s in opt.specs}:
+            continue  # its parameters are already fitted by an accepted effect
+        results.append(screen(joint, raws, opt, lik, priors, chi2_cur, hold_cur))
+    return results
+
+
+def _log_entry(rnd, r, n) -> dict:
+    ev = r["evidence"]
+    return {"round": rnd, "effect": r["opt"].effect, "label": r["opt"].label, "minus2_ln_bayes": ev["score"],
+            "deviance_change": ev["deviance_change"], "prior_penalty": ev["prior_penalty"], "occam": ev["occam"],
+            "identified": ev["identified"], "rmse_after": _pooled(r["chi2"], n), "holdout_rmse_after": r["holdout_after"],
+            "passes": r["passes"], "refused": r["refused"], "at_bound": r["at_bound"],
+            "identified_by": None if ev["identified"] else IDENTIFIED_BY.get(r["opt"].effect)}
+
+
+def _greedy(setups: list[FlightSetup], channels, max_effects, progress):
+    """Add effects while one pays off; the result dict of :func:`diagnose_flights`."""
+    fitters = [s.fitter for s in setups]
+    joint = Joint(fitters)
+    raws0 = [s.raw for s in setups]
+    n = sum(f.n for f in fitters)
+    ranges = {}
+    for f in fitters:
+        for j, c in enumerate(f.channels):
+            ranges[c] = max(ranges.get(c, 0.0), float(np.nanmax(f.data[:, j]) - np.nanmin(f.data[:, j])))
+    priors = Priors(raws0[0], fitters[0].base, ranges)
+    opts = options([s.catalogue for s in setups], [s.name for s in setups])
+    r0 = joint.residuals([s.sim0 for s in setups])[0]
+    chi2_0 = float(np.sum(r0 ** 2))
+    hold_0 = joint.holdout_rmse(raws0, [], np.zeros(0))
+    accepted, parts, specs = [], [], []
     x_cur = np.zeros(0)
-    chi2_cur, hold_cur = chi2_0, hold_0
+    chi2_cur, hold_cur, r_cur = chi2_0, hold_0, r0
     tried_log = []
-    for _round in range(max_effects):
-        results = []
-        base_raw = _apply_values(raw, acc_cands, params, extras, x_cur)
-        taken = {p[0] for p in params} | {e[0] for e in extras}
-        for cand in cands:
-            if any(cand.effect == a["effect"] for a in accepted):
-                continue
-            if taken & ({p[0] for p in cand.params} | {e[0] for e in cand.extras}):
-                continue  # its parameters are already fitted by an accepted effect
+    for rnd in range(1, max_effects + 1):
+        if hold_cur <= NOISE_FLOOR:
             if progress:
-                progress(f"round {_round + 1}: {cand.effect} ({cand.label})")
-            trial_raw = copy.deepcopy(base_raw)
-            cand.apply(trial_raw)
-            # screening: the candidate's own parameters, the accepted effects held at their values
-            pj, ej = list(cand.params), list(cand.extras)
-            x_all, chi2_all, jac, res = fit.fit(trial_raw, pj, ej)
-            d_bic = chi2_all - chi2_cur + cand.n_params * math.log(fit.n)
-            x_tr, *_ = fit.fit(trial_raw, [(p[0], p[1], p[2], v) for p, v in zip(pj, x_all[:len(pj)])],
-                               [(e[0], e[1], e[2], v) for e, v in zip(ej, x_all[len(pj):])], rows=fit.train_rows, max_nfev=25)
-            h_after = fit.holdout_rmse(trial_raw, pj, ej, x_tr)
-            ok = d_bic < -BIC_MIN_DROP and h_after < (1 - HOLDOUT_MIN_GAIN) * hold_cur and hold_cur > NOISE_FLOOR
-            results.append({"cand": cand, "pj": pj, "ej": ej, "x": x_all, "chi2": chi2_all, "jac": jac, "res": res,
-                            "delta_bic": d_bic, "holdout_after": h_after, "accepted": ok, "x_train": x_tr})
-            tried_log.append({"round": _round + 1, "effect": cand.effect, "label": cand.label, "delta_bic": d_bic,
-                              "rmse_after": _pooled(chi2_all, fit.n), "holdout_rmse_after": h_after, "passes": bool(ok)})
-        passing = [r for r in results if r["accepted"]]
-        if not passing:
+                progress(f"round {rnd}: the misfit left is at the noise level; done")
             break
-        # candidates whose held-out RMSE is within 2 % of the best are tied on the data; among them
-        # the information criterion (which charges for parameters) picks, and the rest are reported
-        h_best = min(r["holdout_after"] for r in passing)
-        tied = sorted([r for r in passing if r["holdout_after"] <= h_best * (1 + AMBIGUOUS)], key=lambda r: r["delta_bic"])
-        best = tied[0]
-        twins = sorted({r["cand"].effect for r in tied[1:] if r["cand"].effect != best["cand"].effect})
-        # the chosen effect is refitted jointly with the accepted ones
-        pj = [(p[0], p[1], p[2], v) for p, v in zip(params, x_cur[:len(params)])] + \
-            [(p[0], p[1], p[2], v) for p, v in zip(best["pj"], best["x"][:len(best["pj"])])]
-        ej = [(e[0], e[1], e[2], v) for e, v in zip(extras, x_cur[len(params):])] + \
-            [(e[0], e[1], e[2], v) for e, v in zip(best["ej"], best["x"][len(best["pj"]):])]
-        if params or extras:
-            joint_raw = _apply_values(raw, acc_cands + [best["cand"]], [], [], np.zeros(0))
-            x_j, chi2_j, jac_j, res_j = fit.fit(joint_raw, pj, ej, max_nfev=30)
-            if chi2_j <= best["chi2"]:
-                best.update(x=x_j, chi2=chi2_j, jac=jac_j, res=res_j)
-            else:
-                best.update(x=np.concatenate([x_cur, best["x"]]))
-        best.update(pj=pj, ej=ej)
-        names = [p[0] for p in best["pj"]] + [e[0] for e in best["ej"]]
-        unc = parameter_uncertainty(best["jac"], best["res"], x=best["x"], names=names) if best["jac"].shape[1] == len(names) \
-            else parameter_uncertainty(best["jac"], best["res"], x=best["x"][len(x_cur):], names=names[len(x_cur):])
-        new_names = [p[0] for p in best["cand"].params] + [e[0] for e in best["cand"].extras]
+        raws = write_values(raws0, parts, specs, x_cur)
+        lik = Likelihood(r_cur, joint.labels_all, joint.n_channels)
+        results = _round_results(joint, raws, opts, lik, priors, chi2_cur, hold_cur, {spec_key(s) for s in specs},
+                                 {(a["effect"], a["scope_index"]) for a in accepted})
+        tried_log += [_log_entry(rnd, r, n) for r in results]
+        pick = choose(results)
+        if progress:
+            progress(f"round {rnd}: {len(results)} candidates fitted; "
+                     + (f"accepted {pick[0]['opt'].effect} ({pick[0]['opt'].label}), -2 ln B "
+                        f"{pick[0]['evidence']['score']:.4g}, held-out {hold_cur:.3g} -> {pick[0]['holdout_after']:.3g}"
+                        if pick else "none passes; done"))
+        if pick is None:
+            break
+        best, rivals = pick
+        opt = best["opt"]
+        new_specs = [dataclasses.replace(s, start=v) for s, v in zip(specs, x_cur)] + \
+            [dataclasses.replace(s, start=v) for s, v in zip(opt.specs, best["x"])]
+        x_new, chi2_new, r_new = np.concatenate([x_cur, best["x"]]), best["chi2"], best["res"]
+        if specs:  # the chosen effect refitted jointly with the accepted ones
+            joint_raws = write_values(raws0, parts + opt.parts, [], [])
+            x_j, chi2_j, _, r_j = joint.fit(joint_raws, new_specs, max_nfev=30)
+            if chi2_j <= chi2_new:
+                x_new, chi2_new, r_new = x_j, chi2_j, r_j
         accepted.append({
-            "effect": best["cand"].effect,
-            "label": best["cand"].label,
-            "parameters": {n: unc["parameters"][n] for n in new_names},
-            "delta_bic": best["delta_bic"],
-            "rmse_before": _pooled(chi2_cur, fit.n),
-            "rmse_after": _pooled(best["chi2"], fit.n),
-            "holdout_rmse_before": hold_cur,
-            "holdout_rmse_after": best["holdout_after"],
+            "effect": opt.effect, "label": opt.label,
+            "scope": "all flights" if opt.scope is None and len(setups) > 1 else (setups[opt.scope].name if opt.scope is not None else "flight"),
+            "scope_index": opt.scope,
+            "spec_index": [len(specs), len(specs) + len(opt.specs)],
+            "minus2_ln_bayes": best["evidence"]["score"], "evidence": best["evidence"],
+            "rmse_before": _pooled(chi2_cur, n), "rmse_after": _pooled(best["chi2"], n),
+            "holdout_rmse_before": hold_cur, "holdout_rmse_after": best["holdout_after"],
             "explained_share": max(0.0, 1.0 - best["chi2"] / chi2_cur) if chi2_cur > 0 else 0.0,
-            "indistinguishable_from": twins,
-            "unidentifiable": unc.get("unidentifiable", []),
+            "indistinguishable_from": sorted({r["opt"].effect for r in rivals if r["opt"].effect != opt.effect}),
+            "posterior_odds": odds(best, rivals), "priors": best["priors"],
         })
-        acc_cands.append(best["cand"])
-        params, extras, x_cur = best["pj"], best["ej"], best["x"]
-        chi2_cur, hold_cur = best["chi2"], best["holdout_after"]
+        parts = parts + opt.parts
+        specs = [dataclasses.replace(s, start=s.start) for s in specs] + list(opt.specs)
+        x_cur, chi2_cur, hold_cur, r_cur = x_new, chi2_new, best["holdout_after"], r_new
+    return _finish(setups, joint, raws0, parts, specs, x_cur, accepted, tried_log, chi2_0, hold_0, hold_cur, channels, n)
 
-    ext_raw = _apply_values(raw, acc_cands, params, extras, x_cur)
-    comp1 = fit.compile(ext_raw)
-    sim1 = fit.simulate(ext_raw, comp1, [], [], np.zeros((1, 0)))
-    resid1 = sim1[0] - values
+
+def _parameter_table(joint, raws0, parts, specs, x, accepted, n):
+    """Final values (the one source for the report, diagnosis.json and the extended scenario) and intervals."""
+    if not specs:
+        return
+    raws = write_values(raws0, parts, [], [])
+    fixed = [dataclasses.replace(s, start=v) for s, v in zip(specs, x)]
+    # the Jacobian at the final values (no step taken: max_nfev=1 evaluates it there)
+    _, _, jac, res = joint.fit(raws, fixed, max_nfev=1)
+    names = [spec_key(s) for s in specs]
+    unc = parameter_uncertainty(jac, res, x=x, names=names)
+    for a in accepted:
+        i0, i1 = a["spec_index"]
+        a["parameters"] = {}
+        for s, v, nm in zip(specs[i0:i1], x[i0:i1], names[i0:i1]):
+            p = dict(unc["parameters"][nm])
+            p["value"] = float(v)
+            p["at_bound"] = min(v - s.lo, s.hi - v) <= 1e-3 * (s.hi - s.lo)
+            p["search_box"] = [s.lo, s.hi]
+            a["parameters"][nm] = p
+        a["unidentifiable"] = [g for g in unc.get("unidentifiable", []) if set(g) & set(names[i0:i1])]
+
+
+def _finish(setups, joint, raws0, parts, specs, x_cur, accepted, tried_log, chi2_0, hold_0, hold_cur, channels, n):
+    _parameter_table(joint, raws0, parts, specs, x_cur, accepted, n)
+    ext_raws = write_values(raws0, parts, specs, x_cur)
+    sims1 = joint.simulate(ext_raws, [], np.zeros((1, 0)))
+    chi2_1 = float(np.sum(joint.residuals(sims1) ** 2))
 
     def stats(resid):
         return ({c: float(np.sqrt(np.nanmean(resid[:, j] ** 2))) for j, c in enumerate(channels)},
                 {c: float(np.nanmean(resid[:, j])) for j, c in enumerate(channels)})
 
-    rb, bb = stats(sim0[0] - values)
-    re_, be = stats(resid1)
+    per_flight = []
+    for s, sim1 in zip(setups, sims1):
+        rb, bb = stats(s.sim0[0] - s.fitter.data)
+        re_, be = stats(sim1[0] - s.fitter.data)
+        per_flight.append({"name": s.name, "n_points": s.fitter.n, "baseline": {"rmse": rb, "bias": bb,
+                           "residuals": s.baseline}, "extended": {"rmse": re_, "bias": be},
+                           "noise_sigma": {c: float(v) for c, v in zip(channels, s.fitter.sigma)}})
+    for a in accepted:
+        a.pop("spec_index")
+        a.pop("scope_index")
+    first = per_flight[0]
     result = {
         "cause": accepted[0]["effect"] if accepted else "none",
         "effects": accepted,
-        "baseline": {"rmse": rb, "bias": bb, "rmse_pooled_noise_units": _pooled(chi2_0, fit.n), "residuals": baseline_desc},
-        "extended": {"rmse": re_, "bias": be, "rmse_pooled_noise_units": _pooled(fit.chi2(sim1), fit.n)},
-        "gain": {"rmse_ratio": math.sqrt(fit.chi2(sim1) / chi2_0) if chi2_0 > 0 else 1.0,
+        "baseline": {**first["baseline"], "rmse_pooled_noise_units": _pooled(chi2_0, n)},
+        "extended": {**first["extended"], "rmse_pooled_noise_units": _pooled(chi2_1, n)},
+        # the baseline is scored exactly like every candidate and an effect is accepted only if
+        # it lowers the misfit, so the ratio is <= 1 by construction
+        "gain": {"rmse_ratio": math.sqrt(chi2_1 / chi2_0) if chi2_0 > 0 else 1.0,
                  "holdout_rmse_ratio": hold_cur / hold_0 if hold_0 > 0 else 1.0},
-        "noise_sigma": {c: float(s) for c, s in zip(channels, sig)},
+        "noise_sigma": first["noise_sigma"],
         "channels": channels,
-        "n_points": fit.n,
+        "n_points": n,
         "candidates_tried": tried_log,
-        "criteria": {"bic_drop_min": BIC_MIN_DROP, "holdout_gain_min": HOLDOUT_MIN_GAIN, "noise_floor": NOISE_FLOOR,
-                     "holdout_blocks": N_BLOCKS, "ambiguity": AMBIGUOUS},
-        "simulations": fit.evaluations,
+        "criteria": {"likelihood": "exact Gaussian AR(1) per channel, scale and rho profiled",
+                     "evidence": "Laplace Bayes factor with Gaussian priors: -2 ln B = deviance change + prior shift^2 "
+                                 "+ ln det(I + S F S)", "minus2_ln_bayes_max": -BAYES_MIN,
+                     "holdout_gain_min": HOLDOUT_MIN_GAIN, "noise_floor": NOISE_FLOOR, "holdout_blocks": N_BLOCKS,
+                     "ambiguity": AMBIGUOUS, "identified_min_information_ratio": IDENTIFIED_MIN_EIG,
+                     "after_landing": CONTINUATION, "priors": PRIORS_TEXT},
+        "simulations": int(sum(f.evaluations for f in joint.fitters)),
     }
-    result["_extended_raw"] = ext_raw
-    result["_frames"] = {"times": times, "data": values, "baseline": sim0[0], "extended": sim1[0]}
+    if len(setups) > 1:
+        result["flights"] = per_flight
+        result["shared_effects"] = [a["effect"] for a in accepted if a["scope"] == "all flights"]
+    result["_extended_raws"] = ext_raws
+    result["_frames_all"] = [{"times": s.fitter.times, "data": s.fitter.data, "baseline": s.sim0[0], "extended": sim1[0]}
+                             for s, sim1 in zip(setups, sims1)]
     return result
-
-
-def _fmt_params(params: dict) -> str:
-    parts = []
-    for name, v in params.items():
-        ci = v.get("ci95") or [None, None]
-        txt = f"{name} = {v['value']:.4g}"
-        if ci[0] is not None and ci[1] is not None:
-            txt += f" (95 % {ci[0]:.4g} to {ci[1]:.4g})"
-        parts.append(txt)
-    return "; ".join(parts)
-
-
-def report_text(res: dict, scenario_name: str) -> str:
-    """The diagnosis in plain sentences (report.md)."""
-    lines = [f"# Diagnosis of `{scenario_name}`", ""]
-    base = res["baseline"]
-    worst = max(res["channels"], key=lambda c: base["residuals"][c].get("rmse_over_noise", 0.0))
-    w = base["residuals"][worst]
-    lines.append(f"As given, the model misses the data by {base['rmse_pooled_noise_units']:.3g} noise sigmas (pooled RMSE over "
-                 f"{res['n_points']} points); the worst channel is `{worst}`, off by {w['rmse']:.4g} RMS with a bias of {w['bias']:.4g} "
-                 f"({w['rmse_over_noise']:.3g} times its noise of {w['noise_sigma']:.3g}).")
-    structured = [c for c in res["channels"] if base["residuals"][c].get("structured")]
-    if structured:
-        lines.append(f"The residuals of {', '.join(f'`{c}`' for c in structured)} are structured, not noise (Ljung-Box or trend p < 0.01).")
-    if "north_m" in res["channels"] and "east_m" in res["channels"]:
-        fr = res["_frames"]
-        i = np.flatnonzero(np.isfinite(fr["data"][:, res["channels"].index("north_m")]))
-        if i.size:
-            k = i[-1]
-            jn, je = res["channels"].index("north_m"), res["channels"].index("east_m")
-            miss0 = math.hypot(fr["baseline"][k, jn] - fr["data"][k, jn], fr["baseline"][k, je] - fr["data"][k, je])
-            miss1 = math.hypot(fr["extended"][k, jn] - fr["data"][k, jn], fr["extended"][k, je] - fr["data"][k, je])
-            lines.append(f"At the last measured point the model is {miss0 / 1000:.3g} km from the measured position; "
-                         f"the extended model is {miss1:.4g} m from it.")
-    lines.append("")
-    if not res["effects"]:
-        lines.append("No candidate effect beats the noise: cause `none`. The model already explains these data "
-                     "(or what is left is not one of the catalogued effects).")
-    for k, e in enumerate(res["effects"]):
-        lead = "The main cause" if k == 0 else "Next"
-        lines.append(f"{lead}: **{e['effect']}** ({e['label']}): {_fmt_params(e['parameters'])}. It explains "
-                     f"{100 * e['explained_share']:.1f} % of the remaining squared misfit; BIC falls by {-e['delta_bic']:.4g}; "
-                     f"held-out RMSE {e['holdout_rmse_before']:.3g} -> {e['holdout_rmse_after']:.3g} noise sigmas.")
-        if e["indistinguishable_from"]:
-            lines.append(f"  The data cannot tell it apart from: {', '.join(e['indistinguishable_from'])} (held-out RMSE within "
-                         f"{100 * AMBIGUOUS:.0f} %); this is a choice, not a finding.")
-        if e["unidentifiable"]:
-            lines.append(f"  Parameters the data cannot separate: {e['unidentifiable']}.")
-    g = res["gain"]
-    lines += ["", f"Gain: RMSE ratio (extended / baseline, pooled, noise-weighted) {g['rmse_ratio']:.3g}; held-out "
-              f"{g['holdout_rmse_ratio']:.3g}. `scenario_extended.yaml` holds the extended model, ready to simulate.", "",
-              "| channel | noise sigma | baseline RMSE | baseline bias | extended RMSE | extended bias |", "|---|---|---|---|---|---|"]
-    for c in res["channels"]:
-        lines.append(f"| {c} | {res['noise_sigma'][c]:.4g} | {res['baseline']['rmse'][c]:.4g} | {res['baseline']['bias'][c]:.4g} | "
-                     f"{res['extended']['rmse'][c]:.4g} | {res['extended']['bias'][c]:.4g} |")
-    return "\n".join(lines) + "\n"
 
 
 def _absolute_files(node, base: Path):
@@ -485,38 +418,74 @@ def _absolute_files(node, base: Path):
     return node
 
 
-def run_diagnose(scenario_path, data_path, channels, overrides, seed, out, plots=False, overwrite=False,
-                 sigma_items=None, progress=None) -> dict:
-    """The ``diagnose`` job: read, diagnose, write diagnosis.json, scenario_extended.yaml, report.md."""
+def extended_yaml_text(ext: dict) -> str:
+    """The extended scenario as YAML text (the one place that writes it: switch to a comment-preserving writer here)."""
     import yaml
 
+    return "# scenario extended by `airdrop diagnose`: the accepted effects are written in\n" + \
+        yaml.safe_dump(ext, sort_keys=False)
+
+
+def _flight_names(paths) -> list[str]:
+    names = []
+    for p in paths:
+        stem = Path(p).stem
+        name, k = stem, 2
+        while name in names:
+            name, k = f"{stem}_{k}", k + 1
+        names.append(name)
+    return names
+
+
+def run_diagnose(scenario_path, data_path, channels, overrides, seed, out, plots=False, overwrite=False,
+                 sigma_items=None, progress=None) -> dict:
+    """The ``diagnose`` job: read, diagnose, write diagnosis.json, scenario_extended.yaml, report.md.
+
+    ``data_path`` may be a list (several flights); ``scenario_path`` then one scenario for all or
+    one per flight. With several flights one extended scenario per flight is written
+    (``scenario_extended_<data file stem>.yaml``).
+    """
     from ..identify.data import data_channels, read_measured
     from ..identify.options import parse_sigma
     from ..output.io import atomic_write_text, prepare_out_dir, write_json
     from ..scenario import load_scenario
 
-    scen, base, _ = load_scenario(scenario_path, overrides)
-    data = read_measured(data_path)
-    usable = [c for c in data_channels(data) if c not in ("mass_kg",)]
+    data_paths = list(data_path) if isinstance(data_path, (list, tuple)) else [data_path]
+    scen_paths = list(scenario_path) if isinstance(scenario_path, (list, tuple)) else [scenario_path]
+    if len(scen_paths) not in (1, len(data_paths)):
+        raise InputError(f"diagnose: {len(scen_paths)} scenarios for {len(data_paths)} --data files; give one scenario "
+                         "for all flights or one per flight")
+    scen_paths = scen_paths * len(data_paths) if len(scen_paths) == 1 else scen_paths
+    names = _flight_names(data_paths)
+    loaded = [load_scenario(sp, overrides) for sp in scen_paths]
+    datas = [read_measured(dp) for dp in data_paths]
+    usable = [c for c in data_channels(datas[0]) if c not in ("mass_kg",)]
+    for d in datas[1:]:
+        usable = [c for c in usable if c in data_channels(d)]
     chans = list(channels) if channels else usable
     for c in chans:
         if c not in usable:
-            raise InputError(f"--channel {c}: not a usable channel of {data_path} (its channels: {', '.join(usable) or 'none'})")
+            where = data_paths[0] if len(data_paths) == 1 else "every --data file"
+            raise InputError(f"--channel {c}: not a usable channel of {where} (usable: {', '.join(usable) or 'none'})")
     if not chans:
-        raise InputError(f"{data_path}: no channel to compare (need e.g. altitude_m, v_up_mps, north_m, east_m)")
+        raise InputError(f"{data_paths[0]}: no channel to compare (need e.g. altitude_m, v_up_mps, north_m, east_m)")
     sigma = parse_sigma(sigma_items) if sigma_items else None
-    out = prepare_out_dir(out, ["diagnosis.json", "scenario_extended.yaml", "report.md"], overwrite)
-    raw = scenario_dict(scen)
-    res = diagnose(raw, base, data, chans, sigma=sigma, seed=seed, progress=progress)
-    ext = _absolute_files(res.pop("_extended_raw"), base)
-    text = report_text(res, scen.name)
-    frames = res.pop("_frames")
-    ext_yaml = "# scenario extended by `airdrop diagnose`: the accepted effects are written in\n" + yaml.safe_dump(ext, sort_keys=False)
-    atomic_write_text(out / "scenario_extended.yaml", ext_yaml)
+    ext_names = ["scenario_extended.yaml"] if len(datas) == 1 else [f"scenario_extended_{n}.yaml" for n in names]
+    out = prepare_out_dir(out, ["diagnosis.json", "report.md"] + ext_names, overwrite)
+    flights = [(scenario_dict(scen), base, d, n) for (scen, base, _), d, n in zip(loaded, datas, names)]
+    res = diagnose_flights(flights, chans, sigma=sigma, progress=progress)
+    frames = res.pop("_frames_all")
+    ext_raws = res.pop("_extended_raws")
+    for (_scen, base, _), ext, fname in zip(loaded, ext_raws, ext_names):
+        atomic_write_text(out / fname, extended_yaml_text(_absolute_files(ext, base)))
+    res["extended_scenarios"] = ext_names
+    if len(datas) > 1:
+        res["data"] = [str(p) for p in data_paths]
+    text = report_text(res, loaded[0][0].name, frames)
     if plots:
         from ..output.plots import diagnosis_plots
 
-        res["plots"] = [p.name for p in diagnosis_plots(frames, chans, out)]
+        res["plots"] = [p.name for p in diagnosis_plots(frames[0], chans, out)]
     atomic_write_text(out / "report.md", text)
     write_json(out / "diagnosis.json", res)
     return res

@@ -25,7 +25,23 @@ import numpy as np
 from ..scenario import set_path
 
 EFFECTS = ("wind", "atmosphere", "drag_coefficient", "drag_law", "apparent_mass", "inflation", "mass",
-           "sensor_lag", "sensor_bias")
+           "height_reference", "sensor_lag", "sensor_bias")
+SENSOR_FAULTS = ("sensor_lag", "sensor_bias")
+"""Effects that are faults of an instrument, not physics: named only when they beat every physical effect."""
+
+# the channels that would identify an effect the data at hand cannot pin
+IDENTIFIED_BY = {
+    "wind": "horizontal position or velocity (north_m/east_m or v_north_mps/v_east_mps)",
+    "mass": "the riser force (force_n), which separates mass from drag area",
+    "drag_coefficient": "the riser force (force_n), which separates drag area from mass",
+    "drag_law": "speeds over a wider range of the flow variable (v_up_mps or airspeed_mps)",
+    "apparent_mass": "the riser force (force_n) sampled fast through the opening",
+    "inflation": "the riser force (force_n) sampled fast through the opening",
+    "atmosphere": "a temperature or pressure sounding, or descent speeds over a wider altitude range",
+    "height_reference": "a second, independent height (GPS next to barometric)",
+    "sensor_lag": "a faster independent sensor of the same channel",
+    "sensor_bias": "an independent sensor of the same channel",
+}
 
 
 @dataclass
@@ -70,18 +86,26 @@ def lag_filter(t: np.ndarray, y: np.ndarray, tau_s: float) -> np.ndarray:
     return out
 
 
-def apply_sensors(times: np.ndarray, sim: np.ndarray, channels: list[str], names: list[str], values: np.ndarray) -> np.ndarray:
-    """Apply sensor lags and biases to simulated channels.
+def apply_sensors(times: np.ndarray, sim: np.ndarray, channels: list[str], names: list[str], values: np.ndarray,
+                  ground_m: float = 0.0) -> np.ndarray:
+    """Apply sensor height scales, lags and biases to simulated channels (in that order).
 
     Parameters
     ----------
     times : (T,) sample times, s.
     sim : (n, T, C) simulated channels (modified copy returned).
     channels : the C channel names.
-    names : sensor parameter names ``sensor.<channel>.lag_s`` / ``sensor.<channel>.bias``.
+    names : sensor parameter names ``sensor.<channel>.lag_s`` / ``.bias`` / ``.scale``.
     values : (n, len(names)) parameter values.
+    ground_m : ground altitude, m (the height scale acts on the height above it).
     """
     out = np.array(sim, copy=True)
+    for j, name in enumerate(names):
+        _, ch, kind = name.split(".")
+        if kind == "scale":
+            c = channels.index(ch)
+            off = ground_m if ch == "altitude_m" else 0.0
+            out[:, :, c] = off + (out[:, :, c] - off) * (1.0 + values[:, j][:, None])
     for j, name in enumerate(names):
         _, ch, kind = name.split(".")
         c = channels.index(ch)
@@ -99,7 +123,7 @@ def sensors_from_scenario(raw: dict) -> tuple[list[str], np.ndarray]:
     """The scenario's ``sensors`` section as (names, values) for :func:`apply_sensors`."""
     names, vals = [], []
     for ch, spec in (raw.get("sensors") or {}).items():
-        for kind in ("lag_s", "bias"):
+        for kind in ("lag_s", "bias", "scale"):
             if spec.get(kind):
                 names.append(f"sensor.{ch}.{kind}")
                 vals.append(float(spec[kind]))
@@ -200,6 +224,10 @@ def catalogue(raw: dict, comp, channels: list[str], data_alt: np.ndarray, data_r
         cur = sensors.get(ch, {})
         out.append(Candidate("sensor_lag", f"first-order lag of {ch}", _setter({}), [],
                              [(f"sensor.{ch}.lag_s", 0.0, 30.0, float(cur.get("lag_s", 0.0)))]))
+        if ch in ("altitude_m", "v_up_mps"):
+            # GPS (geometric) versus barometric (pressure) height: a reading scaled about the ground
+            out.append(Candidate("height_reference", f"GPS versus barometric height: scale of {ch}", _setter({}), [],
+                                 [(f"sensor.{ch}.scale", -0.1, 0.1, float(cur.get("scale", 0.0)))]))
         span = max(data_range.get(ch, 1.0), 1e-6)
         out.append(Candidate("sensor_bias", f"constant offset of {ch}", _setter({}), [],
                              [(f"sensor.{ch}.bias", -0.5 * span, 0.5 * span, float(cur.get("bias", 0.0)))]))

@@ -304,6 +304,9 @@ class Sensor(Strict):
 
     lag_s: NonNegFloat = 0.0
     bias: float = 0.0
+    # height reference: the reading is ground + (1 + scale) (true height - ground), as a barometric
+    # altimeter reads on a non-standard day against a GPS (geometric) height
+    scale: float = 0.0
 
 
 class Scenario(Strict):

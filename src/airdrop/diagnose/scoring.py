@@ -1,0 +1,135 @@
+"""Scoring a candidate effect: evidence under correlated residuals and priors, and identifiability.
+
+Where model error dominates (every real flight) the residuals are neither white nor at the noise
+level, and a white-noise chi^2 with the instrument's noise believes every small gain. The
+likelihood used here (:class:`Likelihood`) gives every channel AR(1) residuals with their own
+scale and lag-1 correlation, both profiled out, so a slow misfit counts for the few independent
+innovations it holds, not for every sample.
+
+The evidence of a candidate against the current model is its Laplace approximation with a
+Gaussian prior N(theta_0, S) on the candidate's parameters (MacKay 2003, ch. 28; Kass & Raftery
+1995, sec. 4.1), evaluated at the least-squares optimum:
+
+    -2 ln B = Delta(-2 ln L) + z^T z + ln det(I + S F S),
+
+``z = S^-1 (theta - theta_0)`` (how far the fit moved the inputs, in prior sigmas) and ``F`` the
+Fisher information of the parameters from the Jacobian, whitened like the residuals and divided by
+each channel's innovation variance. The last term is the Occam factor (how much
+the data narrow the prior). Posterior odds of two candidates are ``exp(-(s_a - s_b) / 2)``.
+
+A candidate is *identified* by the data when along every direction of its parameter space the data
+narrow the prior clearly (every eigenvalue of ``S F S`` >= 3: the data alone pin every combination of
+the parameters to at most ``1/sqrt(3)`` of its prior sigma, and the Jacobian has full rank on these
+channels); otherwise its values are the prior's, not the data's, and it is refused.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+IDENTIFIED_MIN_EIG = 3.0
+
+
+def channel_labels(mask: np.ndarray) -> np.ndarray:
+    """Channel index of every entry of a residual vector taken as ``r[mask]`` (row-major, time-ordered)."""
+    return np.nonzero(mask)[1]
+
+
+def ar1(r: np.ndarray, labels: np.ndarray, n_channels: int) -> np.ndarray:
+    """Lag-1 autocorrelation of each channel's residuals (time-ordered), clipped to [0, 0.99]."""
+    out = np.zeros(n_channels)
+    for c in range(n_channels):
+        x = r[labels == c]
+        if x.size > 3 and np.dot(x, x) > 0:
+            out[c] = float(np.clip(np.dot(x[1:], x[:-1]) / np.dot(x, x), 0.0, 0.99))
+    return out
+
+
+def per_channel_rss(r: np.ndarray, labels: np.ndarray, n_channels: int) -> np.ndarray:
+    return np.array([float(np.sum(r[labels == c] ** 2)) for c in range(n_channels)])
+
+
+def whiten(x: np.ndarray, labels: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    """AR(1) innovations of each channel's time series: ``sqrt(1 - rho^2) x_0``, then ``x_t - rho x_(t-1)``.
+
+    ``x`` is (m,) or (m, k) (a Jacobian: every column whitened alike)."""
+    out = np.array(x, dtype=float, copy=True)
+    for c, p in enumerate(rho):
+        idx = np.flatnonzero(labels == c)
+        if idx.size == 0 or p == 0.0:
+            continue
+        xc = x[idx]
+        w = xc.copy()
+        w[1:] = xc[1:] - p * xc[:-1]
+        w[0] = math.sqrt(1.0 - p * p) * xc[0]
+        out[idx] = w
+    return out
+
+
+class Likelihood:
+    """The exact AR(1) likelihood of residuals, per channel, with its scale and ``rho`` profiled out.
+
+    ``-2 ln L = sum_c [n_c ln(S_c / n_c) - ln(1 - rho_c^2)]``, ``S_c`` the sum of squared AR(1)
+    innovations of channel ``c`` (Box, Jenkins & Reinsel, Time Series Analysis, sec. 7.1.3). A
+    misfit that is slow (structured) is largely absorbed by ``rho``, so only gains that show in the
+    innovations count. ``D`` of the current model is kept for the round.
+    """
+
+    def __init__(self, r_current: np.ndarray, labels: np.ndarray, n_channels: int):
+        self.labels = labels
+        self.n_channels = n_channels
+        self.nc = np.array([int(np.sum(labels == c)) for c in range(n_channels)])
+        self.rho = ar1(r_current, labels, n_channels)
+        self.d0 = self.deviance(r_current)
+
+    def parts(self, r: np.ndarray):
+        rho = ar1(r, self.labels, self.n_channels)
+        w = whiten(r, self.labels, rho)
+        s = np.maximum(per_channel_rss(w, self.labels, self.n_channels), 1e-300)
+        return rho, s
+
+    def deviance(self, r: np.ndarray) -> float:
+        rho, s = self.parts(r)
+        used = self.nc > 0
+        return float(np.sum(self.nc[used] * np.log(s[used] / self.nc[used]) - np.log(1.0 - rho[used] ** 2)))
+
+    def deviance_change(self, r: np.ndarray) -> float:
+        """Delta(-2 ln L) of residuals ``r`` against the current model."""
+        return self.deviance(r) - self.d0
+
+    def fisher(self, jac: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """Fisher information of the parameters under the AR(1) noise of ``r``: whitened J^T J / sigma_c^2."""
+        rho, s = self.parts(r)
+        jw = whiten(jac, self.labels, rho)
+        k = jac.shape[1]
+        F = np.zeros((k, k))
+        for c in range(self.n_channels):
+            sel = self.labels == c
+            if sel.any():
+                F += (jw[sel].T @ jw[sel]) / (s[c] / self.nc[c])
+        return F
+
+
+def evidence(lik: Likelihood, r: np.ndarray, jac: np.ndarray, x, centre, sigma) -> dict:
+    """-2 ln B of a fitted candidate against the current model, its parts, and its identifiability."""
+    d_dev = lik.deviance_change(r)
+    z = (np.asarray(x, float) - centre) / sigma
+    F = lik.fisher(jac, r)
+    SFS = F * np.outer(sigma, sigma)
+    SFS = 0.5 * (SFS + SFS.T)
+    eig = np.linalg.eigvalsh(SFS) if SFS.size else np.zeros(0)
+    occam = float(np.sum(np.log1p(np.maximum(eig, 0.0))))
+    ok = bool(np.all(np.isfinite(eig)) and (eig.size == 0 or eig.min() >= IDENTIFIED_MIN_EIG))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        try:
+            cov = np.linalg.inv(F) if ok else np.linalg.pinv(F)
+        except np.linalg.LinAlgError:
+            cov = np.full_like(F, np.nan)
+        data_std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    score = d_dev + float(z @ z) + occam
+    return {"score": float(score) if math.isfinite(score) else math.inf, "deviance_change": d_dev,
+            "prior_penalty": float(z @ z), "occam": occam, "identified": ok,
+            "min_information_ratio": float(eig.min()) if eig.size else math.inf,
+            "data_std": [float(v) for v in data_std], "residual_ar1": [float(v) for v in lik.parts(r)[0]]}

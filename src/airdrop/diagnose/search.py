@@ -1,0 +1,220 @@
+"""The greedy search of ``diagnose`` over one or several flights.
+
+Every round each candidate effect (an :class:`Option`) is fitted with the effects accepted so far
+held at their values, scored (:mod:`airdrop.diagnose.scoring`: AR(1) likelihood, priors, Occam
+factor; held-out RMSE) and checked for identifiability. The most plausible passing candidate is
+refitted jointly with the accepted ones and accepted.
+
+Several flights: an effect of the hardware (drag, drag law, mass, apparent mass, opening) has
+one set of parameters shared by all flights (the same dotted path set in every flight's scenario);
+the day (wind, atmosphere) and the instruments (sensor faults, height reference) are per flight.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..identify.optimisers import refine
+from ..scenario import set_path
+from .effects import SENSOR_FAULTS, Candidate
+from .priors import Priors, describe
+from .scoring import Likelihood, evidence
+
+BAYES_MIN = 10.0  # -2 ln B below -10: "very strong" evidence (Kass & Raftery 1995)
+HOLDOUT_MIN_GAIN = 0.05
+NOISE_FLOOR = 1.1
+AMBIGUOUS = 0.02
+PER_FLIGHT = ("wind", "atmosphere", "height_reference", "sensor_lag", "sensor_bias")
+
+
+@dataclass
+class Spec:
+    """One fitted parameter: a scenario path (or sensor name), its box and start, and its flight (None: all)."""
+
+    name: str
+    lo: float
+    hi: float
+    start: float
+    flight: int | None = None
+    sensor: bool = False
+
+
+@dataclass
+class Option:
+    """A candidate effect over the flights: ``parts`` are (flight index, Candidate) switched on together."""
+
+    effect: str
+    label: str
+    parts: list[tuple[int, Candidate]]
+    scope: int | None = None  # None: shared by all flights
+    specs: list[Spec] = field(default_factory=list)
+
+
+def options(catalogues: list[list[Candidate]], names: list[str]) -> list[Option]:
+    """Candidates over the flights: hardware effects shared, the day and the instruments per flight."""
+    out = []
+    n = len(catalogues)
+    for cand in catalogues[0]:
+        if cand.effect in PER_FLIGHT or n == 1:
+            continue
+        # the same hardware effect in every flight (the same parameter paths)
+        parts = []
+        for k in range(n):
+            match = [c for c in catalogues[k] if c.effect == cand.effect and c.label == cand.label]
+            if match and [p[0] for p in match[0].params] == [p[0] for p in cand.params]:
+                parts.append((k, match[0]))
+        if len(parts) == n:
+            specs = [Spec(p[0], p[1], p[2], p[3]) for p in cand.params] + [Spec(e[0], e[1], e[2], e[3], sensor=True)
+                                                                           for e in cand.extras]
+            out.append(Option(cand.effect, cand.label, parts, None, specs))
+    for k, cat in enumerate(catalogues):
+        for cand in cat:
+            if n > 1 and cand.effect not in PER_FLIGHT:
+                continue
+            scope = k if n > 1 else None
+            label = cand.label + (f" ({names[k]})" if n > 1 else "")
+            specs = [Spec(p[0], p[1], p[2], p[3], scope) for p in cand.params] + \
+                [Spec(e[0], e[1], e[2], e[3], scope, True) for e in cand.extras]
+            out.append(Option(cand.effect, label, [(k, cand)], scope, specs))
+    return out
+
+
+def spec_key(s: Spec) -> str:
+    return s.name if s.flight is None else f"{s.name}@{s.flight}"
+
+
+def write_values(raws: list[dict], parts: list[tuple[int, Candidate]], specs: list[Spec], x) -> list[dict]:
+    """Copies of the flights' scenario mappings with effects switched on and values written in."""
+    out = [copy.deepcopy(r) for r in raws]
+    for k, cand in parts:
+        cand.apply(out[k])
+    for s, v in zip(specs, np.atleast_1d(x)):
+        for k in range(len(out)) if s.flight is None else [s.flight]:
+            if s.sensor:
+                _, ch, kind = s.name.split(".")
+                out[k].setdefault("sensors", {}).setdefault(ch, {})[kind] = float(v)
+            else:
+                set_path(out[k], s.name, float(v))
+    return out
+
+
+class Joint:
+    """Residuals of all flights together for a list of :class:`Spec` (the fitted parameters)."""
+
+    def __init__(self, fitters):
+        self.fitters = fitters
+        self.labels_all = np.concatenate([np.nonzero(f.mask)[1] + k * len(f.channels) for k, f in enumerate(fitters)])
+        self.n_channels = sum(len(f.channels) for f in fitters)
+
+    def labels(self, rows: list | None = None) -> np.ndarray:
+        parts = []
+        for k, f in enumerate(self.fitters):
+            m = f.mask if rows is None else f.mask & rows[k][:, None]
+            parts.append(np.nonzero(m)[1] + k * len(f.channels))
+        return np.concatenate(parts)
+
+    def simulate(self, raws, specs: list[Spec], X) -> list[np.ndarray]:
+        X = np.atleast_2d(X)
+        sims = []
+        for k, f in enumerate(self.fitters):
+            cols = [i for i, s in enumerate(specs) if s.flight in (None, k)]
+            pc = [i for i in cols if not specs[i].sensor]
+            ec = [i for i in cols if specs[i].sensor]
+            comp = f.compile(raws[k])
+            sims.append(f.simulate(raws[k], comp, [specs[i].name for i in pc], [specs[i].name for i in ec],
+                                   X[:, pc + ec] if (pc or ec) else np.zeros((X.shape[0], 0))))
+        return sims
+
+    def residuals(self, sims, rows: list | None = None) -> np.ndarray:
+        return np.concatenate([f.residuals(s, None if rows is None else rows[k]) for k, (f, s) in
+                               enumerate(zip(self.fitters, sims))], axis=1)
+
+    def fit(self, raws, specs: list[Spec], rows=None, max_nfev=50):
+        """Least squares over ``specs``; returns (x, chi2, jac, residuals)."""
+        lo = np.array([s.lo for s in specs], float)
+        hi = np.array([s.hi for s in specs], float)
+        x0 = np.array([s.start for s in specs], float)
+
+        def batch(X):
+            return self.residuals(self.simulate(raws, specs, X), rows)
+
+        # start just inside the box: the trust-region reflective method scales a variable by its
+        # distance to an active bound, so a start exactly on one (a lag of 0) would never move
+        inset = 1e-3 * (hi - lo)
+        res = refine(None, np.clip(x0, lo + inset, hi - inset), lo, hi, residual_batch=batch, max_nfev=max_nfev,
+                     diff_step=1e-3)
+        return res.x, float(np.sum(res.residuals ** 2)), res.jac, res.residuals
+
+    def train_rows(self):
+        return [f.train_rows for f in self.fitters]
+
+    def holdout_rmse(self, raws, specs, x) -> float:
+        hold = [~f.train_rows for f in self.fitters]
+        r = self.residuals(self.simulate(raws, specs, np.asarray(x)[None]), hold)
+        return math.sqrt(float(np.sum(r ** 2)) / max(r.shape[1], 1))
+
+
+def _at_bound(specs: list[Spec], x) -> list[str]:
+    return [spec_key(s) for s, v in zip(specs, x) if min(v - s.lo, s.hi - v) <= 1e-3 * (s.hi - s.lo)]
+
+
+def screen(joint: Joint, raws, opt: Option, lik: Likelihood, priors: Priors, chi2_cur: float, hold_cur: float):
+    """Fit one candidate (the accepted effects held), score it and say whether it passes and why not."""
+    trial = write_values(raws, opt.parts, [], [])
+    x, chi2, jac, res = joint.fit(trial, opt.specs)
+    centre, sigma, src = priors.of([(s.name, s.lo, s.hi, s.start) for s in opt.specs])
+    ev = evidence(lik, res, jac, x, centre, sigma)
+    moved = [Spec(s.name, s.lo, s.hi, v, s.flight, s.sensor) for s, v in zip(opt.specs, x)]
+    x_tr, *_ = joint.fit(trial, moved, rows=joint.train_rows(), max_nfev=25)
+    h_after = joint.holdout_rmse(trial, opt.specs, x_tr)
+    bound = _at_bound(opt.specs, x)
+    why = []
+    if not ev["identified"]:
+        why.append("not identifiable from these channels")
+    if bound:
+        why.append(f"at a search limit: {', '.join(bound)}")
+    if ev["score"] >= -BAYES_MIN:
+        why.append(f"evidence too weak (-2 ln B = {ev['score']:.3g})")
+    if not h_after < (1 - HOLDOUT_MIN_GAIN) * hold_cur:
+        why.append("held-out error not lowered by 5 %")
+    if not chi2 < chi2_cur:
+        why.append("misfit not lowered")
+    if not hold_cur > NOISE_FLOOR:
+        why.append("the misfit left is at the noise level")
+    return {"opt": opt, "x": x, "chi2": chi2, "jac": jac, "res": res, "evidence": ev, "holdout_after": h_after,
+            "at_bound": bound, "refused": why, "passes": not why,
+            "priors": describe([spec_key(s) for s in opt.specs], centre, sigma, src, x)}
+
+
+def choose(results: list[dict]) -> tuple[dict, list[dict]] | None:
+    """The most plausible passing candidate and its tied rivals (held-out RMSE within 2 % of the best).
+
+    Among tied candidates the posterior odds decide (lowest -2 ln B); a sensor fault is chosen only
+    when no physical effect is among the tied ones.
+    """
+    passing = [r for r in results if r["passes"]]
+    if not passing:
+        return None
+    h_best = min(r["holdout_after"] for r in passing)
+    tied = [r for r in passing if r["holdout_after"] <= h_best * (1 + AMBIGUOUS)]
+    physical = [r for r in tied if r["opt"].effect not in SENSOR_FAULTS]
+    pool = physical or tied
+    pool.sort(key=lambda r: r["evidence"]["score"])
+    best = pool[0]
+    rivals = [r for r in tied if r is not best]
+    return best, rivals
+
+
+def odds(best: dict, rivals: list[dict]) -> list[dict]:
+    """Posterior odds of each tied rival against the chosen effect (equal prior odds of the effects)."""
+    out = []
+    for r in rivals:
+        d = 0.5 * (r["evidence"]["score"] - best["evidence"]["score"])
+        out.append({"effect": r["opt"].effect, "label": r["opt"].label,
+                    "odds_against_chosen": float(math.exp(-min(d, 700.0))),
+                    "holdout_rmse_after": r["holdout_after"], "minus2_ln_bayes": r["evidence"]["score"]})
+    return out
