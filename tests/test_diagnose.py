@@ -41,11 +41,15 @@ EXPECTED = {"control": "none", "wind_shear": "wind", "hot_day": "atmosphere", "a
             "lagging_altimeter": "sensor_lag", "drag_area": "drag_coefficient", "biased_altimeter": "sensor_bias"}
 
 
-def run_case(truth_kw, scen_kw, channels, seed=1):
+def run_case(truth_kw, scen_kw, channels, seed=1, scen_extra=None):
     d = truth_flight(noise=NOISE, seed=seed, **truth_kw)
     df = pd.DataFrame(d)[["time_s"] + channels]
-    raw = scenario_dict(validate_data(scenario(**scen_kw)))
-    return diagnose(raw, None, df, channels, seed=0)
+    raw = scenario_dict(validate_data({**scenario(**scen_kw), **(scen_extra or {})}))
+    res = diagnose(raw, None, df, channels, seed=0)
+    # every case: the baseline is scored like every candidate, so the extended model never fits worse
+    assert res["gain"]["rmse_ratio"] <= 1.0 + 1e-12
+    assert np.isfinite(res["extended"]["rmse_pooled_noise_units"])
+    return res
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -86,10 +90,89 @@ def test_two_effects_at_once_are_both_found():
     assert res["gain"]["rmse_ratio"] < 0.1
 
 
-def test_mass_and_drag_area_are_not_told_apart_without_force():
+def test_mass_and_drag_area_tie_is_resolved_by_the_priors():
+    """Without a force channel 25 % more drag area and 25 % more mass give the same descent; a weighed
+    mass (2 %) moving 12 sigmas is far less plausible than a drag coefficient (15 %) moving 1.7."""
     res = run_case({"cds": 0.8 * 25 * 1.25}, {}, ["altitude_m", "v_up_mps"])
     first = res["effects"][0]
-    assert {first["effect"]} | set(first["indistinguishable_from"]) >= {"drag_coefficient", "mass"}
+    assert first["effect"] == "drag_coefficient"
+    assert "mass" in first["indistinguishable_from"]
+    mass = [o for o in first["posterior_odds"] if o["effect"] == "mass"][0]
+    assert mass["odds_against_chosen"] < 0.01
+    assert first["parameters"]["parachutes.main.cd"]["value"] == pytest.approx(1.0, rel=0.02)
+
+
+def test_reverse_tie_when_the_priors_say_the_mass_is_the_unknown():
+    """The same data, but the scenario says the drag coefficient is known to 1 % and the mass only to 30 %."""
+    disp = {"dispersions": {"vehicle.mass_kg": {"normal": {"sigma_pct": 30}},
+                            "parachutes.main.cd": {"normal": {"sigma_pct": 1}}}}
+    res = run_case({"cds": 0.8 * 25 * 1.25}, {}, ["altitude_m", "v_up_mps"], scen_extra=disp)
+    first = res["effects"][0]
+    assert first["effect"] == "mass", [(e["effect"], e["posterior_odds"]) for e in res["effects"]]
+    assert first["priors"]["vehicle.mass_kg"]["source"] == "dispersions"
+    assert first["parameters"]["vehicle.mass_kg"]["value"] == pytest.approx(125.0, rel=0.02)
+
+
+def strong_wind(z):
+    """(north, east) m/s: 4 -> 24 m/s east over 10 km (about 8 km of drift on a 10 km descent)."""
+    return (-3.0 + 6.0 * z / 10000.0, 4.0 + 20.0 * z / 10000.0)
+
+
+def test_model_that_lands_before_the_data_end():
+    """A cold day: the real fall is slower, the scenario as given lands ~60 s before the last data point."""
+    res = run_case({"dT": -20.0, "z0": 10000.0}, {"z0": 10000.0}, ["altitude_m", "v_up_mps"])
+    assert res["cause"] == "atmosphere"
+    assert res["effects"][0]["parameters"]["environment.atmosphere.temperature_offset_k"]["value"] == pytest.approx(-20.0, abs=1.5)
+    assert res["gain"]["rmse_ratio"] < 0.2
+
+
+def test_model_that_lands_before_the_data_end_with_wind():
+    """8 km of unexplained drift and a cold day: both are named and the extended model fits (the old failure: cause none, ratio 2.9)."""
+    res = run_case({"dT": -20.0, "z0": 10000.0, "wind": strong_wind}, {"z0": 10000.0},
+                   ["altitude_m", "v_up_mps", "north_m", "east_m"])
+    found = [e["effect"] for e in res["effects"]]
+    assert found[0] == "wind" and "atmosphere" in found, found
+    assert res["gain"]["rmse_ratio"] < 0.1
+
+
+def test_wind_is_refused_as_unidentifiable_from_vertical_channels():
+    """Vertical channels only, a hot day, a wind, and 0.4 % more gravity that no candidate covers."""
+    res = run_case({"dT": 15.0, "z0": 8000.0, "wind": strong_wind, "g_scale": 1.004}, {"z0": 8000.0},
+                   ["altitude_m", "v_up_mps"])
+    assert res["cause"] == "atmosphere"
+    assert "wind" not in [e["effect"] for e in res["effects"]]
+    profile = [t for t in res["candidates_tried"] if t["label"] == "wind profile by altitude"]
+    assert profile and not any(t["passes"] for t in profile)
+    assert all(not t["identified"] and "north_m" in t["identified_by"] for t in profile)
+
+
+def test_drag_coefficient_varying_with_reynolds_number_is_named():
+    """Truth: drag area times 1 + 0.3 ln(Re / 1e5) (Sutherland viscosity); the report names the variable."""
+    res = run_case({"z0": 10000.0, "cd_re_slope": 0.3}, {"z0": 10000.0}, ["altitude_m", "v_up_mps"])
+    first = res["effects"][0]
+    assert first["effect"] == "drag_law" and "Reynolds" in first["label"], [(e["effect"], e["label"]) for e in res["effects"]]
+    assert first["parameters"]["parachutes.main.drag_law.reynolds_slope"]["value"] == pytest.approx(0.3, abs=0.05)
+
+
+def test_two_flights_share_the_drag_area_each_with_its_own_altimeter_bias():
+    from airdrop.diagnose.diagnosis import diagnose_flights
+
+    chans = ["altitude_m", "v_up_mps"]
+    flights = []
+    for z0, bias, seed in ((3000.0, 40.0, 1), (4000.0, -30.0, 2)):
+        d = truth_flight(noise=NOISE, seed=seed, z0=z0, cds=0.8 * 25 * 1.25, bias={"altitude_m": bias})
+        raw = scenario_dict(validate_data(scenario(z0=z0)))
+        flights.append((raw, None, pd.DataFrame(d)[["time_s"] + chans], f"drop{int(z0)}"))
+    res = diagnose_flights(flights, chans)
+    assert res["gain"]["rmse_ratio"] <= 1.0
+    by = {(e["effect"], e["scope"]): e for e in res["effects"]}
+    assert ("drag_coefficient", "all flights") in by, list(by)
+    assert res["shared_effects"] == ["drag_coefficient"]
+    cd = by[("drag_coefficient", "all flights")]["parameters"]["parachutes.main.cd"]["value"]
+    assert cd == pytest.approx(1.0, rel=0.02)
+    b1 = by[("sensor_bias", "drop3000")]["parameters"]["sensor.altitude_m.bias@0"]["value"]
+    b2 = by[("sensor_bias", "drop4000")]["parameters"]["sensor.altitude_m.bias@1"]["value"]
+    assert b1 == pytest.approx(40.0, abs=1.5) and b2 == pytest.approx(-30.0, abs=1.5)
 
 
 def test_cli_outputs_and_extended_scenario_explains_the_data(tmp_path):

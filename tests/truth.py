@@ -32,8 +32,14 @@ def pressure_at(z, dT):
     return float(sol.y[0, -1])
 
 
+def viscosity(temp_k):
+    """Sutherland's law for air (mu_ref 1.716e-5 Pa s at 273.15 K, S = 110.4 K; White, Viscous Fluid Flow, eq. 1-36)."""
+    return 1.716e-5 * (temp_k / 273.15) ** 1.5 * (273.15 + 110.4) / (temp_k + 110.4)
+
+
 def truth_flight(*, mass=100.0, cds=20.0, z0=3000.0, v0_down=10.0, dT=0.0, wind=None, added_mass_k=0.0,
-                 canopy_area=25.0, times=None, seed=0, noise=None, lag=None, bias=None, sample_dt=1.0):
+                 canopy_area=25.0, times=None, seed=0, noise=None, lag=None, bias=None, sample_dt=1.0,
+                 g_scale=1.0, cd_re_slope=0.0, t_end=None):
     """Measured-like record of a vertical release under an instantly open canopy.
 
     Parameters
@@ -41,6 +47,9 @@ def truth_flight(*, mass=100.0, cds=20.0, z0=3000.0, v0_down=10.0, dT=0.0, wind=
     wind : callable z -> (north, east) m/s, or None.
     added_mass_k : coefficient on rho * (2/3) pi R_p^3 with R_p = 0.65 sqrt(area/pi).
     noise : {channel: sigma}; lag : {channel: tau_s}; bias : {channel: offset}.
+    g_scale : gravity of the flown world relative to 9.80665 m/s2 (the atmosphere keeps G0).
+    cd_re_slope : drag area times 1 + k ln(Re / 1e5), Re on the nominal diameter sqrt(4 area / pi).
+    t_end : last sample time, s (default: the landing).
 
     Returns
     -------
@@ -60,14 +69,19 @@ def truth_flight(*, mass=100.0, cds=20.0, z0=3000.0, v0_down=10.0, dT=0.0, wind=
         wn, we = wind(z)
         wn2, we2 = wind(z + 1.0)
         vr = np.array([vn - wn, ve - we, vz])
-        drag = -0.5 * rho * np.linalg.norm(vr) * cds * vr
+        cds_eff = cds
+        if cd_re_slope:
+            re = rho * np.linalg.norm(vr) * math.sqrt(4.0 * canopy_area / math.pi) / viscosity(
+                temperature(R_E * z / (R_E + z), dT))
+            cds_eff = cds * max(1.0 + cd_re_slope * math.log(re / 1e5), 0.1)
+        drag = -0.5 * rho * np.linalg.norm(vr) * cds_eff * vr
         dpdz = -G0 * p / (R_AIR * temperature(R_E * z / (R_E + z), dT)) * (R_E / (R_E + z)) ** 2
         drho = air(z + 0.5, p + 0.5 * dpdz) - air(z - 0.5, p - 0.5 * dpdz)
         ma = added_mass_k * rho * vol
         dma = added_mass_k * vol * drho * vz
         dw = np.array([(wn2 - wn) * vz, (we2 - we) * vz, 0.0])  # rate of the wind seen along the path
         # (m + ma) dv/dt = m g + D - dma v_r + ma dW/dt  (added-mass momentum of the canopy)
-        acc = (np.array([0.0, 0.0, -mass * G0]) + drag - dma * vr + ma * dw) / (mass + ma)
+        acc = (np.array([0.0, 0.0, -mass * G0 * g_scale]) + drag - dma * vr + ma * dw) / (mass + ma)
         return [vn, ve, vz, acc[0], acc[1], acc[2], dpdz * vz]
 
     def ground(t, s):
@@ -77,8 +91,9 @@ def truth_flight(*, mass=100.0, cds=20.0, z0=3000.0, v0_down=10.0, dT=0.0, wind=
     s0 = [0.0, 0.0, z0, 0.0, 0.0, -v0_down, pressure_at(z0, dT)]
     fine = np.arange(0.0, 20000.0, 0.05)
     sol = solve_ivp(deriv, (0.0, fine[-1]), s0, events=ground, rtol=1e-10, atol=1e-8, dense_output=True, max_step=0.5)
-    t_end = sol.t[-1]
-    times = np.arange(0.0, t_end, sample_dt) if times is None else np.asarray(times, float)
+    t_land = sol.t[-1]
+    times = np.arange(0.0, t_land if t_end is None else t_end, sample_dt) if times is None else np.asarray(times, float)
+    t_end = t_land
     # channels at a fine grid (for the sensor lag) merged with the sample times (exact there)
     tf = np.union1d(fine[fine < t_end], times[times < t_end])
     st = sol.sol(tf)
@@ -87,7 +102,7 @@ def truth_flight(*, mass=100.0, cds=20.0, z0=3000.0, v0_down=10.0, dT=0.0, wind=
         s = st[:, k]
         d = np.array(deriv(t, s))
         # canopy pull on the payload = m (a - g) (Newton on the payload alone)
-        force[k] = np.linalg.norm(mass * (d[3:6] - np.array([0.0, 0.0, -G0])))
+        force[k] = np.linalg.norm(mass * (d[3:6] - np.array([0.0, 0.0, -G0 * g_scale])))
     chans = {"altitude_m": st[2], "v_up_mps": st[5], "north_m": st[0], "east_m": st[1], "force_n": force}
     for ch, tau in (lag or {}).items():
         _, chans[ch], _ = lsim(([1.0], [tau, 1.0]), chans[ch], tf, X0=[chans[ch][0] * tau])

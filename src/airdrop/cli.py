@@ -185,7 +185,10 @@ def montecarlo(
 @app.command()
 def diagnose(
     scenario: Optional[Path] = ScenarioArg,
-    data: Path = typer.Option(..., "--data", help="Measured data: CSV or Parquet with time_s and trajectory channels."),
+    data: List[Path] = typer.Option(..., "--data", help="Measured data: CSV or Parquet with time_s and trajectory "
+                                    "channels (repeatable: several flights, diagnosed together)."),
+    scenarios: Optional[List[Path]] = typer.Option(None, "--scenario", help="Scenario of a flight (repeatable: one for "
+                                                   "all flights or one per --data, in order; instead of SCENARIO)."),
     channel: Optional[List[str]] = typer.Option(None, "--channel", help="Channel to compare (repeatable; default: all in the data)."),
     set_: Optional[List[str]] = SetOpt,
     seed: int = typer.Option(0, "--seed", help="Seed for the multi-start fits."),
@@ -194,17 +197,25 @@ def diagnose(
     plots: bool = PlotsOpt,
     overwrite: bool = OverwriteOpt,
     quiet: bool = typer.Option(False, "--quiet", help="No progress messages."),
+    verbose: bool = typer.Option(False, "-v", "--verbose", help="Progress on stderr (one line per round) also "
+                                 "without a terminal."),
 ) -> None:
     """Find what the model gets wrong against measured data, name the cause, extend the model and measure the gain.
 
-    Tries wind, atmosphere, drag_coefficient, drag_law, apparent_mass, inflation, mass, sensor_lag and
-    sensor_bias, each fitted and scored on held-out data and by BIC; writes diagnosis.json, report.md
-    and scenario_extended.yaml (the scenario with the accepted effects written in).
+    Tries wind, atmosphere, drag_coefficient, drag_law, apparent_mass, inflation, mass, height_reference,
+    sensor_lag and sensor_bias, each fitted and scored on held-out data and by a Bayes factor with priors
+    (the scenario's dispersions: or documented defaults); effects the channels cannot identify are
+    refused. With several --data the hardware effects are shared across the flights. Writes
+    diagnosis.json, report.md and scenario_extended.yaml (one per flight when several).
     """
     from .diagnose.diagnosis import run_diagnose
+    from .errors import InputError
 
-    show = (lambda msg: typer.echo(msg, err=True)) if (not quiet and sys.stderr.isatty()) else None
-    res = run_diagnose(scenario, data, channel, set_, seed, out, plots, overwrite, sigma, progress=show)
+    if scenario is not None and scenarios:
+        raise InputError("diagnose: give the scenario either as SCENARIO or with --scenario, not both")
+    scen = list(scenarios) if scenarios else scenario
+    show = (lambda msg: typer.echo(msg, err=True)) if (not quiet and (verbose or sys.stderr.isatty())) else None
+    res = run_diagnose(scen, list(data), channel, set_, seed, out, plots, overwrite, sigma, progress=show)
     typer.echo(f"cause: {res['cause']}; effects: {', '.join(e['effect'] for e in res['effects']) or 'none'}; "
                f"RMSE ratio {res['gain']['rmse_ratio']:.3g} (held-out {res['gain']['holdout_rmse_ratio']:.3g})")
     typer.echo(f"results in {out}/ (diagnosis.json, report.md, scenario_extended.yaml)")

@@ -41,7 +41,7 @@ from ..identify.problem import fly_sampled
 from ..identify.sampling import CONTINUATION
 from ..scenario import scenario_dict, validate_data
 from ..scenario.compile import compile_scenario
-from .effects import IDENTIFIED_BY, apply_sensors, catalogue, sensors_from_scenario
+from .effects import IDENTIFIED_BY, apply_sensors, catalogue, drift_wind, sensors_from_scenario
 from .priors import Priors
 from .priors import __doc__ as _PRIORS_DOC
 from .report import report_text
@@ -212,7 +212,7 @@ def _setup(raw: dict, base: Path, data, channels: list[str], sigma: dict | None,
     ranges = {c: float(np.nanmax(values[:, j]) - np.nanmin(values[:, j])) for j, c in enumerate(channels)}
     alt_ref = values[:, channels.index("altitude_m")] if "altitude_m" in channels else alt
     cands = catalogue(raw, comp0, channels, alt_ref[np.isfinite(alt_ref)] if np.isfinite(alt_ref).any() else alt, ranges,
-                      active, opened)
+                      active, opened, drift=lambda nodes: drift_wind(times, values, channels, nodes))
     return FlightSetup(name, raw, fit, sim0, baseline_desc, cands)
 
 
@@ -250,22 +250,35 @@ def diagnose_flights(flights: list[tuple], channels: list[str], sigma: dict | No
                 s.fitter.pool = None
 
 
-def _round_results(joint, raws, opts, lik, priors, chi2_cur, hold_cur, taken, accepted_effects):
+def _round_results(joint, raws, opts, lik, priors, chi2_cur, hold_cur, taken, accepted_effects, dropped: set):
+    """Screen every candidate still in play. A candidate the channels cannot identify, or that could not
+    lower the misfit at all, is dropped for the later rounds (both are properties of the channels and
+    the flight, not of the effects accepted meanwhile); that keeps the later rounds cheap."""
     results = []
-    for opt in opts:
-        if (opt.effect, opt.scope) in accepted_effects:
+    for i, opt in enumerate(opts):
+        if i in dropped or (opt.effect, opt.scope) in accepted_effects:
             continue
         if taken & {spec_key(s) for s in opt.specs}:
             continue  # its parameters are already fitted by an accepted effect
-        results.append(screen(joint, raws, opt, lik, priors, chi2_cur, hold_cur))
+        r = screen(joint, raws, opt, lik, priors, chi2_cur, hold_cur)
+        if not r["evidence"]["identified"] or "misfit not lowered" in r["refused"]:
+            dropped.add(i)
+        results.append(r)
     return results
+
+
+def _map_score(lik, priors, specs, x, r) -> float:
+    """-2 ln(likelihood x prior) up to a constant: the AR(1) deviance plus the squared prior shifts."""
+    centre, sigma, _ = priors.of([(s.name, s.lo, s.hi, s.prior_centre) for s in specs])
+    z = (np.asarray(x, float) - centre) / sigma
+    return lik.deviance(r) + float(z @ z)
 
 
 def _log_entry(rnd, r, n) -> dict:
     ev = r["evidence"]
     return {"round": rnd, "effect": r["opt"].effect, "label": r["opt"].label, "minus2_ln_bayes": ev["score"],
             "deviance_change": ev["deviance_change"], "prior_penalty": ev["prior_penalty"], "occam": ev["occam"],
-            "identified": ev["identified"], "rmse_after": _pooled(r["chi2"], n), "holdout_rmse_after": r["holdout_after"],
+            "identified": ev["identified"], "rmse_after": _pooled(r["chi2"], n), "holdout_rmse_after": None if math.isnan(r["holdout_after"]) else r["holdout_after"],
             "passes": r["passes"], "refused": r["refused"], "at_bound": r["at_bound"],
             "identified_by": None if ev["identified"] else IDENTIFIED_BY.get(r["opt"].effect)}
 
@@ -288,7 +301,7 @@ def _greedy(setups: list[FlightSetup], channels, max_effects, progress):
     accepted, parts, specs = [], [], []
     x_cur = np.zeros(0)
     chi2_cur, hold_cur, r_cur = chi2_0, hold_0, r0
-    tried_log = []
+    tried_log, dropped = [], set()
     for rnd in range(1, max_effects + 1):
         if hold_cur <= NOISE_FLOOR:
             if progress:
@@ -297,7 +310,7 @@ def _greedy(setups: list[FlightSetup], channels, max_effects, progress):
         raws = write_values(raws0, parts, specs, x_cur)
         lik = Likelihood(r_cur, joint.labels_all, joint.n_channels)
         results = _round_results(joint, raws, opts, lik, priors, chi2_cur, hold_cur, {spec_key(s) for s in specs},
-                                 {(a["effect"], a["scope_index"]) for a in accepted})
+                                 {(a["effect"], a["scope_index"]) for a in accepted}, dropped)
         tried_log += [_log_entry(rnd, r, n) for r in results]
         pick = choose(results)
         if progress:
@@ -315,7 +328,10 @@ def _greedy(setups: list[FlightSetup], channels, max_effects, progress):
         if specs:  # the chosen effect refitted jointly with the accepted ones
             joint_raws = write_values(raws0, parts + opt.parts, [], [])
             x_j, chi2_j, _, r_j = joint.fit(joint_raws, new_specs, max_nfev=30)
-            if chi2_j <= chi2_new:
+            # keep the joint refit only if it is the more probable: likelihood and prior shifts of all
+            # the parameters (a refit that trades an effect against another far into its prior loses)
+            if chi2_j <= chi2_new and _map_score(lik, priors, new_specs, x_j, r_j) <= \
+                    _map_score(lik, priors, new_specs, x_new, r_new):
                 x_new, chi2_new, r_new = x_j, chi2_j, r_j
         accepted.append({
             "effect": opt.effect, "label": opt.label,

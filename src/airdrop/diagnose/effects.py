@@ -58,6 +58,7 @@ class Candidate:
     apply: Callable[[dict], None]
     params: list[tuple[str, float, float, float]] = field(default_factory=list)
     extras: list[tuple[str, float, float, float]] = field(default_factory=list)
+    starts: dict[str, float] = field(default_factory=dict)  # fit starts other than the scenario's values
 
     @property
     def n_params(self) -> int:
@@ -150,8 +151,43 @@ def _current_wind(raw: dict, altitudes: list[float], comp) -> tuple[list[float],
     return east, north
 
 
+def drift_wind(times: np.ndarray, data: np.ndarray, channels: list[str], nodes) -> dict | None:
+    """Start values of a wind profile from the measured drift: a canopy near terminal speed drifts with
+    the wind, so the median measured horizontal velocity around each node altitude estimates it.
+
+    Returns ``{"east": [...], "north": [...]}`` at ``nodes`` (m/s), or None without horizontal data
+    or altitude."""
+    if "altitude_m" not in channels:
+        return None
+    z = data[:, channels.index("altitude_m")]
+    vel = {}
+    for comp_, pos, v in (("north", "north_m", "v_north_mps"), ("east", "east_m", "v_east_mps")):
+        if v in channels:
+            vel[comp_] = data[:, channels.index(v)]
+        elif pos in channels:
+            y = data[:, channels.index(pos)]
+            good = np.isfinite(y)
+            if good.sum() < 5:
+                return None
+            vel[comp_] = np.interp(times, times[good], np.gradient(y[good], times[good]))
+        else:
+            return None
+    nodes = np.asarray(nodes, float)
+    half = 0.5 * (np.ptp(nodes) / max(nodes.size - 1, 1)) if nodes.size > 1 else np.inf
+    out = {"east": [], "north": []}
+    for zn in nodes:
+        sel = np.isfinite(z) & (np.abs(z - zn) <= half)
+        for k in out:
+            vk = vel[k][sel]
+            vk = vk[np.isfinite(vk)]
+            out[k].append(float(np.clip(np.median(vk), -55.0, 55.0)) if vk.size else float("nan"))
+    if any(not math.isfinite(v) for k in out for v in out[k]):
+        return None
+    return out
+
+
 def catalogue(raw: dict, comp, channels: list[str], data_alt: np.ndarray, data_range: dict[str, float],
-              active_chutes: list[str], deployed_in_window: list[str]) -> list[Candidate]:
+              active_chutes: list[str], deployed_in_window: list[str], drift=None) -> list[Candidate]:
     """Candidate extensions for a scenario and a data set.
 
     Parameters
@@ -160,6 +196,8 @@ def catalogue(raw: dict, comp, channels: list[str], data_alt: np.ndarray, data_r
     channels : the data channels. data_alt : measured or simulated altitudes of the data, m.
     data_range : peak-to-peak range of each channel (bounds for biases).
     active_chutes : parachutes open during the data; deployed_in_window : those that open in it.
+    drift : callable ``nodes -> {"east", "north"}`` or None: wind fit starts from the measured drift
+        (:func:`drift_wind`); the prior stays centred on the scenario's wind.
     """
     out: list[Candidate] = []
     lo, hi = float(np.nanmin(data_alt)), float(np.nanmax(data_alt))
@@ -167,15 +205,26 @@ def catalogue(raw: dict, comp, channels: list[str], data_alt: np.ndarray, data_r
     # wind: a constant vector (one node), then a profile by altitude (four nodes over the data)
     # profile nodes about every 1.5 km of the data's altitude span: 4 to 12 nodes
     n_nodes = int(min(12, max(4, round((hi - max(lo, ground)) / 1500.0) + 1)))
-    for label, nodes in (("constant wind", [0.5 * (lo + hi)]),
-                         ("wind profile by altitude", list(np.linspace(max(lo, ground), hi, n_nodes)))):
+    # nodes at altitude quantiles of the samples (equal shares of the data between nodes, the ends at
+    # the data's lowest and highest points), not equally spaced: a fast fall through the upper air
+    # leaves equally spaced top nodes with too few samples to pin them
+    za = np.asarray(data_alt, float)
+    za = za[np.isfinite(za) & (za >= ground)]
+    nodes_q = np.unique(np.round(np.quantile(za, np.linspace(0.0, 1.0, n_nodes)), 1)) if za.size >= n_nodes else []
+    if len(nodes_q) < 2:
+        nodes_q = np.linspace(max(lo, ground), hi, n_nodes)
+    for label, nodes in (("constant wind", [0.5 * (lo + hi)]), ("wind profile by altitude", [float(z) for z in nodes_q])):
         east, north = _current_wind(raw, nodes, comp)
         wind = {"model": "profile", "altitudes_m": [float(z) for z in nodes], "east_mps": east, "north_mps": north}
-        params = []
+        params, starts = [], {}
+        est = drift(nodes) if drift is not None else None
         for k in range(len(nodes)):
             params.append((f"environment.wind.east_mps.{k}", -60.0, 60.0, east[k]))
             params.append((f"environment.wind.north_mps.{k}", -60.0, 60.0, north[k]))
-        out.append(Candidate("wind", label, _setter({"environment.wind": wind}), params))
+            if est is not None:
+                starts[f"environment.wind.east_mps.{k}"] = est["east"][k]
+                starts[f"environment.wind.north_mps.{k}"] = est["north"][k]
+        out.append(Candidate("wind", label, _setter({"environment.wind": wind}), params, starts=starts))
     atm = raw["environment"]["atmosphere"]
     if atm.get("model", "us76") == "us76":
         out.append(Candidate("atmosphere", "temperature offset (hot or cold day)", _setter({}),

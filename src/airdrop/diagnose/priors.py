@@ -92,7 +92,7 @@ class Priors:
         self.channel_range = channel_range
 
     def of(self, specs) -> tuple[np.ndarray, np.ndarray, list[str]]:
-        """(centres, sigmas, sources) of (name, lo, hi, start) parameter specs; centred on the start values."""
+        """(centres, sigmas, sources) of (name, lo, hi, scenario value) parameter specs."""
         c, s, src = [], [], []
         for name, lo, hi, start in specs:
             sig, where = prior_sigma(name, float(start), (float(lo), float(hi)), self.given, self.channel_range)

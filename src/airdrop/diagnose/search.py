@@ -41,6 +41,11 @@ class Spec:
     start: float
     flight: int | None = None
     sensor: bool = False
+    centre: float | None = None  # the scenario's value (the prior's centre); the start may differ
+
+    @property
+    def prior_centre(self) -> float:
+        return self.start if self.centre is None else self.centre
 
 
 @dataclass
@@ -68,8 +73,7 @@ def options(catalogues: list[list[Candidate]], names: list[str]) -> list[Option]
             if match and [p[0] for p in match[0].params] == [p[0] for p in cand.params]:
                 parts.append((k, match[0]))
         if len(parts) == n:
-            specs = [Spec(p[0], p[1], p[2], p[3]) for p in cand.params] + [Spec(e[0], e[1], e[2], e[3], sensor=True)
-                                                                           for e in cand.extras]
+            specs = _specs(cand, None)
             out.append(Option(cand.effect, cand.label, parts, None, specs))
     for k, cat in enumerate(catalogues):
         for cand in cat:
@@ -77,10 +81,14 @@ def options(catalogues: list[list[Candidate]], names: list[str]) -> list[Option]
                 continue
             scope = k if n > 1 else None
             label = cand.label + (f" ({names[k]})" if n > 1 else "")
-            specs = [Spec(p[0], p[1], p[2], p[3], scope) for p in cand.params] + \
-                [Spec(e[0], e[1], e[2], e[3], scope, True) for e in cand.extras]
+            specs = _specs(cand, scope)
             out.append(Option(cand.effect, label, [(k, cand)], scope, specs))
     return out
+
+
+def _specs(cand: Candidate, scope: int | None) -> list[Spec]:
+    return [Spec(p[0], p[1], p[2], cand.starts.get(p[0], p[3]), scope, False, p[3]) for p in cand.params] + \
+        [Spec(e[0], e[1], e[2], e[3], scope, True, e[3]) for e in cand.extras]
 
 
 def spec_key(s: Spec) -> str:
@@ -152,10 +160,35 @@ class Joint:
     def train_rows(self):
         return [f.train_rows for f in self.fitters]
 
+    def train_mask(self) -> np.ndarray:
+        """True for the entries of the full residual vector that lie in a training block."""
+        return np.concatenate([np.broadcast_to(f.train_rows[:, None], f.mask.shape)[f.mask] for f in self.fitters])
+
     def holdout_rmse(self, raws, specs, x) -> float:
         hold = [~f.train_rows for f in self.fitters]
         r = self.residuals(self.simulate(raws, specs, np.asarray(x)[None]), hold)
         return math.sqrt(float(np.sum(r ** 2)) / max(r.shape[1], 1))
+
+
+def train_fit(joint: Joint, specs: list[Spec], x, jac, res) -> np.ndarray:
+    """The fit to the training blocks alone, as one Gauss-Newton step from the fit to all data.
+
+    The step ``dx`` minimises ``|r_tr + J_tr dx|^2`` (Levenberg-damped, kept in the box) with the
+    Jacobian of the full fit: the one-step approximation of a refit on the training rows (the
+    optimum moves little when half the data are left out), which costs no flight. The held-out
+    blocks are then flown once at ``x + dx``.
+    """
+    train = joint.train_mask()
+    J, r = jac[train], res[train]
+    A = J.T @ J
+    lam = 1e-6 * np.trace(A) / max(A.shape[0], 1)
+    try:
+        dx = -np.linalg.solve(A + lam * np.eye(A.shape[0]), J.T @ r)
+    except np.linalg.LinAlgError:
+        dx = np.zeros_like(x)
+    lo = np.array([s.lo for s in specs])
+    hi = np.array([s.hi for s in specs])
+    return np.clip(x + np.where(np.isfinite(dx), dx, 0.0), lo, hi)
 
 
 def _at_bound(specs: list[Spec], x) -> list[str]:
@@ -165,12 +198,9 @@ def _at_bound(specs: list[Spec], x) -> list[str]:
 def screen(joint: Joint, raws, opt: Option, lik: Likelihood, priors: Priors, chi2_cur: float, hold_cur: float):
     """Fit one candidate (the accepted effects held), score it and say whether it passes and why not."""
     trial = write_values(raws, opt.parts, [], [])
-    x, chi2, jac, res = joint.fit(trial, opt.specs)
-    centre, sigma, src = priors.of([(s.name, s.lo, s.hi, s.start) for s in opt.specs])
+    x, chi2, jac, res = joint.fit(trial, opt.specs, max_nfev=30)
+    centre, sigma, src = priors.of([(s.name, s.lo, s.hi, s.prior_centre) for s in opt.specs])
     ev = evidence(lik, res, jac, x, centre, sigma)
-    moved = [Spec(s.name, s.lo, s.hi, v, s.flight, s.sensor) for s, v in zip(opt.specs, x)]
-    x_tr, *_ = joint.fit(trial, moved, rows=joint.train_rows(), max_nfev=25)
-    h_after = joint.holdout_rmse(trial, opt.specs, x_tr)
     bound = _at_bound(opt.specs, x)
     why = []
     if not ev["identified"]:
@@ -179,12 +209,14 @@ def screen(joint: Joint, raws, opt: Option, lik: Likelihood, priors: Priors, chi
         why.append(f"at a search limit: {', '.join(bound)}")
     if ev["score"] >= -BAYES_MIN:
         why.append(f"evidence too weak (-2 ln B = {ev['score']:.3g})")
-    if not h_after < (1 - HOLDOUT_MIN_GAIN) * hold_cur:
-        why.append("held-out error not lowered by 5 %")
     if not chi2 < chi2_cur:
         why.append("misfit not lowered")
-    if not hold_cur > NOISE_FLOOR:
-        why.append("the misfit left is at the noise level")
+    h_after = math.nan
+    if not why:  # the held-out test: only for a candidate that can still pass
+        x_tr = train_fit(joint, opt.specs, x, jac, res)
+        h_after = joint.holdout_rmse(trial, opt.specs, x_tr)
+        if not h_after < (1 - HOLDOUT_MIN_GAIN) * hold_cur:
+            why.append("held-out error not lowered by 5 %")
     return {"opt": opt, "x": x, "chi2": chi2, "jac": jac, "res": res, "evidence": ev, "holdout_after": h_after,
             "at_bound": bound, "refused": why, "passes": not why,
             "priors": describe([spec_key(s) for s in opt.specs], centre, sigma, src, x)}
