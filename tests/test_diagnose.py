@@ -110,7 +110,7 @@ def test_reverse_tie_when_the_priors_say_the_mass_is_the_unknown():
     first = res["effects"][0]
     assert first["effect"] == "mass", [(e["effect"], e["posterior_odds"]) for e in res["effects"]]
     assert first["priors"]["vehicle.mass_kg"]["source"] == "dispersions"
-    assert first["parameters"]["vehicle.mass_kg"]["value"] == pytest.approx(125.0, rel=0.02)
+    assert first["parameters"]["vehicle.mass_kg"]["value"] == pytest.approx(80.0, rel=0.02)  # m / (Cd S) as the truth
 
 
 def strong_wind(z):

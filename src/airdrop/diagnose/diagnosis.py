@@ -56,6 +56,7 @@ from .search import (
     choose,
     odds,
     options,
+    profile_basis,
     screen,
     spec_key,
     write_values,
@@ -250,18 +251,17 @@ def diagnose_flights(flights: list[tuple], channels: list[str], sigma: dict | No
                 s.fitter.pool = None
 
 
-def _round_results(joint, raws, opts, lik, priors, chi2_cur, hold_cur, taken, accepted_effects, dropped: set):
-    """Screen every candidate still in play. A candidate the channels cannot identify, or that could not
-    lower the misfit at all, is dropped for the later rounds (both are properties of the channels and
-    the flight, not of the effects accepted meanwhile); that keeps the later rounds cheap."""
+def _round_results(joint, raws, opts, lik, priors, chi2_cur, hold_cur, taken, accepted_effects, dropped: set, Q=None):
+    """Screen every candidate still in play. A candidate that could not lower the misfit at all is
+    dropped for the later rounds; that keeps the later rounds cheap."""
     results = []
     for i, opt in enumerate(opts):
         if i in dropped or (opt.effect, opt.scope) in accepted_effects:
             continue
         if taken & {spec_key(s) for s in opt.specs}:
             continue  # its parameters are already fitted by an accepted effect
-        r = screen(joint, raws, opt, lik, priors, chi2_cur, hold_cur)
-        if not r["evidence"]["identified"] or "misfit not lowered" in r["refused"]:
+        r = screen(joint, raws, opt, lik, priors, chi2_cur, hold_cur, Q)
+        if "misfit not lowered" in r["refused"]:
             dropped.add(i)
         results.append(r)
     return results
@@ -309,8 +309,13 @@ def _greedy(setups: list[FlightSetup], channels, max_effects, progress):
             break
         raws = write_values(raws0, parts, specs, x_cur)
         lik = Likelihood(r_cur, joint.labels_all, joint.n_channels)
+        Q = None
+        if specs:  # the accepted effects' Jacobian at their values: their linear response (search.profile_basis)
+            _, _, jac_acc, _ = joint.fit(write_values(raws0, parts, [], []),
+                                         [dataclasses.replace(s, start=v) for s, v in zip(specs, x_cur)], max_nfev=1)
+            Q = profile_basis(jac_acc)
         results = _round_results(joint, raws, opts, lik, priors, chi2_cur, hold_cur, {spec_key(s) for s in specs},
-                                 {(a["effect"], a["scope_index"]) for a in accepted}, dropped)
+                                 {(a["effect"], a["scope_index"]) for a in accepted}, dropped, Q)
         tried_log += [_log_entry(rnd, r, n) for r in results]
         pick = choose(results)
         if progress:

@@ -164,10 +164,18 @@ class Joint:
         """True for the entries of the full residual vector that lie in a training block."""
         return np.concatenate([np.broadcast_to(f.train_rows[:, None], f.mask.shape)[f.mask] for f in self.fitters])
 
-    def holdout_rmse(self, raws, specs, x) -> float:
-        hold = [~f.train_rows for f in self.fitters]
-        r = self.residuals(self.simulate(raws, specs, np.asarray(x)[None]), hold)
-        return math.sqrt(float(np.sum(r ** 2)) / max(r.shape[1], 1))
+    def holdout_rmse(self, raws, specs, x, Q=None) -> float:
+        """RMSE on the held-out blocks at ``x``; with ``Q`` the accepted effects re-adjusted linearly on the training blocks."""
+        if Q is None:
+            hold = [~f.train_rows for f in self.fitters]
+            r = self.residuals(self.simulate(raws, specs, np.asarray(x)[None]), hold)[0]
+            return math.sqrt(float(np.sum(r ** 2)) / max(r.size, 1))
+        r = self.residuals(self.simulate(raws, specs, np.asarray(x)[None]))[0]
+        train = self.train_mask()
+        Qt = Q[train]
+        coef, *_ = np.linalg.lstsq(Qt, r[train], rcond=None)
+        h = (r - Q @ coef)[~train]
+        return math.sqrt(float(np.sum(h ** 2)) / max(h.size, 1))
 
 
 def train_fit(joint: Joint, specs: list[Spec], x, jac, res) -> np.ndarray:
@@ -195,10 +203,32 @@ def _at_bound(specs: list[Spec], x) -> list[str]:
     return [spec_key(s) for s, v in zip(specs, x) if min(v - s.lo, s.hi - v) <= 1e-3 * (s.hi - s.lo)]
 
 
-def screen(joint: Joint, raws, opt: Option, lik: Likelihood, priors: Priors, chi2_cur: float, hold_cur: float):
-    """Fit one candidate (the accepted effects held), score it and say whether it passes and why not."""
+def profile_basis(jac_acc: np.ndarray | None) -> np.ndarray | None:
+    """Orthonormal basis of the residual directions the accepted effects can still absorb (their Jacobian)."""
+    if jac_acc is None or jac_acc.size == 0:
+        return None
+    u, sv, _ = np.linalg.svd(np.where(np.isfinite(jac_acc), jac_acc, 0.0), full_matrices=False)
+    keep = sv > 1e-9 * max(sv.max(), 1e-300)
+    return u[:, keep]
+
+
+def _project(Q, a):
+    return a if Q is None else a - Q @ (Q.T @ a)
+
+
+def screen(joint: Joint, raws, opt: Option, lik: Likelihood, priors: Priors, chi2_cur: float, hold_cur: float,
+           Q: np.ndarray | None = None):
+    """Fit one candidate, score it and say whether it passes and why not.
+
+    The accepted effects are held at their values in the fit, but they may re-adjust once the
+    candidate is in: their response is profiled out linearly (``Q``, :func:`profile_basis`, the
+    variable-projection view of a joint refit, Golub & Pereyra 1973), so a candidate is not judged
+    by what the held effects cannot follow. The chosen candidate is then refitted jointly for real.
+    """
     trial = write_values(raws, opt.parts, [], [])
     x, chi2, jac, res = joint.fit(trial, opt.specs, max_nfev=30)
+    res, jac = _project(Q, res), _project(Q, jac)
+    chi2 = float(np.sum(res ** 2))
     centre, sigma, src = priors.of([(s.name, s.lo, s.hi, s.prior_centre) for s in opt.specs])
     ev = evidence(lik, res, jac, x, centre, sigma)
     bound = _at_bound(opt.specs, x)
@@ -214,7 +244,7 @@ def screen(joint: Joint, raws, opt: Option, lik: Likelihood, priors: Priors, chi
     h_after = math.nan
     if not why:  # the held-out test: only for a candidate that can still pass
         x_tr = train_fit(joint, opt.specs, x, jac, res)
-        h_after = joint.holdout_rmse(trial, opt.specs, x_tr)
+        h_after = joint.holdout_rmse(trial, opt.specs, x_tr, Q)
         if not h_after < (1 - HOLDOUT_MIN_GAIN) * hold_cur:
             why.append("held-out error not lowered by 5 %")
     return {"opt": opt, "x": x, "chi2": chi2, "jac": jac, "res": res, "evidence": ev, "holdout_after": h_after,
