@@ -227,10 +227,17 @@ def screen(joint: Joint, raws, opt: Option, lik: Likelihood, priors: Priors, chi
     """
     trial = write_values(raws, opt.parts, [], [])
     x, chi2, jac, res = joint.fit(trial, opt.specs, max_nfev=30)
-    res, jac = _project(Q, res), _project(Q, jac)
-    chi2 = float(np.sum(res ** 2))
     centre, sigma, src = priors.of([(s.name, s.lo, s.hi, s.prior_centre) for s in opt.specs])
     ev = evidence(lik, res, jac, x, centre, sigma)
+    if Q is not None:
+        # the projection minimises the pooled chi^2, not the AR(1) deviance: use it only where it helps
+        res_p, jac_p = _project(Q, res), _project(Q, jac)
+        ev_p = evidence(lik, res_p, jac_p, x, centre, sigma)
+        if ev_p["score"] < ev["score"]:
+            ev, res, jac = ev_p, res_p, jac_p
+        else:
+            Q = None
+    chi2 = float(np.sum(res ** 2))
     bound = _at_bound(opt.specs, x)
     why = []
     if not ev["identified"]:
