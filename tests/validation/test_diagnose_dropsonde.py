@@ -1,8 +1,9 @@
 """Diagnosis on real data: the HALO dropsonde against a still-air, standard-atmosphere scenario.
 
-The sonde drifted 10.8 km west on the way down, so `wind` must come first. (Run at full
-resolution with three effects, diagnose also reports an altitude offset and a hot day; the README
-says which of those hold up against the sonde's own sounding.)
+The sonde drifted 10.8 km west on the way down, so `wind` must come first. After the wind, the
+old white-noise criteria accepted a -63 m altitude offset and a +28 K day, neither of which holds up
+against the sonde's own GPS and sounding (README); with the AR(1) likelihood, priors and the
+identifiability gate neither may be accepted.
 """
 
 import math
@@ -25,8 +26,13 @@ def test_dropsonde_diagnosis_names_wind_first(tmp_path):
                                                           "environment.atmosphere={model: us76}"])
     data = pd.read_parquet(out / "measured.parquet").iloc[::6]  # every 1.5 s: keeps the test quick
     chans = ["altitude_m", "v_up_mps", "north_m", "east_m"]
-    res = diagnose(scenario_dict(scen), base, data, chans, max_effects=1)
+    res = diagnose(scenario_dict(scen), base, data, chans)
     assert res["cause"] == "wind"
+    found = [e["effect"] for e in res["effects"]]
+    assert "sensor_bias" not in found and "atmosphere" not in found, found
+    assert res["gain"]["rmse_ratio"] <= 1.0
+    for e in res["effects"]:
+        assert e["evidence"]["identified"] and not any(p["at_bound"] for p in e["parameters"].values())
     fr = res["_frames"]
     jn, je = chans.index("north_m"), chans.index("east_m")
     miss = [math.hypot(fr[k][-1, jn] - fr["data"][-1, jn], fr[k][-1, je] - fr["data"][-1, je]) for k in ("baseline", "extended")]
