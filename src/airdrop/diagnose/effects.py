@@ -25,7 +25,24 @@ import numpy as np
 from ..scenario import set_path
 
 EFFECTS = ("wind", "atmosphere", "drag_coefficient", "drag_law", "apparent_mass", "inflation", "mass",
-           "sensor_lag", "sensor_bias", "riser_elasticity")
+           "height_reference", "sensor_lag", "sensor_bias", "riser_elasticity")
+SENSOR_FAULTS = ("sensor_lag", "sensor_bias")
+"""Effects that are faults of an instrument, not physics: named only when they beat every physical effect."""
+
+# the channels that would identify an effect the data at hand cannot pin
+IDENTIFIED_BY = {
+    "wind": "horizontal position or velocity (north_m/east_m or v_north_mps/v_east_mps)",
+    "mass": "the riser force (force_n), which separates mass from drag area",
+    "drag_coefficient": "the riser force (force_n), which separates drag area from mass",
+    "drag_law": "speeds over a wider range of the flow variable (v_up_mps or airspeed_mps)",
+    "apparent_mass": "the riser force (force_n) sampled fast through the opening",
+    "inflation": "the riser force (force_n) sampled fast through the opening",
+    "atmosphere": "a temperature or pressure sounding, or descent speeds over a wider altitude range",
+    "height_reference": "a second, independent height (GPS next to barometric)",
+    "sensor_lag": "a faster independent sensor of the same channel",
+    "sensor_bias": "an independent sensor of the same channel",
+    "riser_elasticity": "the axial accelerometer (accel_axial_mps2) or the riser force sampled fast through line stretch",
+}
 
 
 @dataclass
@@ -42,6 +59,7 @@ class Candidate:
     apply: Callable[[dict], None]
     params: list[tuple[str, float, float, float]] = field(default_factory=list)
     extras: list[tuple[str, float, float, float]] = field(default_factory=list)
+    starts: dict[str, float] = field(default_factory=dict)  # fit starts other than the scenario's values
 
     @property
     def n_params(self) -> int:
@@ -70,18 +88,26 @@ def lag_filter(t: np.ndarray, y: np.ndarray, tau_s: float) -> np.ndarray:
     return out
 
 
-def apply_sensors(times: np.ndarray, sim: np.ndarray, channels: list[str], names: list[str], values: np.ndarray) -> np.ndarray:
-    """Apply sensor lags and biases to simulated channels.
+def apply_sensors(times: np.ndarray, sim: np.ndarray, channels: list[str], names: list[str], values: np.ndarray,
+                  ground_m: float = 0.0) -> np.ndarray:
+    """Apply sensor height scales, lags and biases to simulated channels (in that order).
 
     Parameters
     ----------
     times : (T,) sample times, s.
     sim : (n, T, C) simulated channels (modified copy returned).
     channels : the C channel names.
-    names : sensor parameter names ``sensor.<channel>.lag_s`` / ``sensor.<channel>.bias``.
+    names : sensor parameter names ``sensor.<channel>.lag_s`` / ``.bias`` / ``.scale``.
     values : (n, len(names)) parameter values.
+    ground_m : ground altitude, m (the height scale acts on the height above it).
     """
     out = np.array(sim, copy=True)
+    for j, name in enumerate(names):
+        _, ch, kind = name.split(".")
+        if kind == "scale":
+            c = channels.index(ch)
+            off = ground_m if ch == "altitude_m" else 0.0
+            out[:, :, c] = off + (out[:, :, c] - off) * (1.0 + values[:, j][:, None])
     for j, name in enumerate(names):
         _, ch, kind = name.split(".")
         c = channels.index(ch)
@@ -99,7 +125,7 @@ def sensors_from_scenario(raw: dict) -> tuple[list[str], np.ndarray]:
     """The scenario's ``sensors`` section as (names, values) for :func:`apply_sensors`."""
     names, vals = [], []
     for ch, spec in (raw.get("sensors") or {}).items():
-        for kind in ("lag_s", "bias"):
+        for kind in ("lag_s", "bias", "scale"):
             if spec.get(kind):
                 names.append(f"sensor.{ch}.{kind}")
                 vals.append(float(spec[kind]))
@@ -126,8 +152,43 @@ def _current_wind(raw: dict, altitudes: list[float], comp) -> tuple[list[float],
     return east, north
 
 
+def drift_wind(times: np.ndarray, data: np.ndarray, channels: list[str], nodes) -> dict | None:
+    """Start values of a wind profile from the measured drift: a canopy near terminal speed drifts with
+    the wind, so the median measured horizontal velocity around each node altitude estimates it.
+
+    Returns ``{"east": [...], "north": [...]}`` at ``nodes`` (m/s), or None without horizontal data
+    or altitude."""
+    if "altitude_m" not in channels:
+        return None
+    z = data[:, channels.index("altitude_m")]
+    vel = {}
+    for comp_, pos, v in (("north", "north_m", "v_north_mps"), ("east", "east_m", "v_east_mps")):
+        if v in channels:
+            vel[comp_] = data[:, channels.index(v)]
+        elif pos in channels:
+            y = data[:, channels.index(pos)]
+            good = np.isfinite(y)
+            if good.sum() < 5:
+                return None
+            vel[comp_] = np.interp(times, times[good], np.gradient(y[good], times[good]))
+        else:
+            return None
+    nodes = np.asarray(nodes, float)
+    half = 0.5 * (np.ptp(nodes) / max(nodes.size - 1, 1)) if nodes.size > 1 else np.inf
+    out = {"east": [], "north": []}
+    for zn in nodes:
+        sel = np.isfinite(z) & (np.abs(z - zn) <= half)
+        for k in out:
+            vk = vel[k][sel]
+            vk = vk[np.isfinite(vk)]
+            out[k].append(float(np.clip(np.median(vk), -55.0, 55.0)) if vk.size else float("nan"))
+    if any(not math.isfinite(v) for k in out for v in out[k]):
+        return None
+    return out
+
+
 def catalogue(raw: dict, comp, channels: list[str], data_alt: np.ndarray, data_range: dict[str, float],
-              active_chutes: list[str], deployed_in_window: list[str]) -> list[Candidate]:
+              active_chutes: list[str], deployed_in_window: list[str], drift=None) -> list[Candidate]:
     """Candidate extensions for a scenario and a data set.
 
     Parameters
@@ -136,6 +197,8 @@ def catalogue(raw: dict, comp, channels: list[str], data_alt: np.ndarray, data_r
     channels : the data channels. data_alt : measured or simulated altitudes of the data, m.
     data_range : peak-to-peak range of each channel (bounds for biases).
     active_chutes : parachutes open during the data; deployed_in_window : those that open in it.
+    drift : callable ``nodes -> {"east", "north"}`` or None: wind fit starts from the measured drift
+        (:func:`drift_wind`); the prior stays centred on the scenario's wind.
     """
     out: list[Candidate] = []
     lo, hi = float(np.nanmin(data_alt)), float(np.nanmax(data_alt))
@@ -143,15 +206,26 @@ def catalogue(raw: dict, comp, channels: list[str], data_alt: np.ndarray, data_r
     # wind: a constant vector (one node), then a profile by altitude (four nodes over the data)
     # profile nodes about every 1.5 km of the data's altitude span: 4 to 12 nodes
     n_nodes = int(min(12, max(4, round((hi - max(lo, ground)) / 1500.0) + 1)))
-    for label, nodes in (("constant wind", [0.5 * (lo + hi)]),
-                         ("wind profile by altitude", list(np.linspace(max(lo, ground), hi, n_nodes)))):
+    # nodes at altitude quantiles of the samples (equal shares of the data between nodes, the ends at
+    # the data's lowest and highest points), not equally spaced: a fast fall through the upper air
+    # leaves equally spaced top nodes with too few samples to pin them
+    za = np.asarray(data_alt, float)
+    za = za[np.isfinite(za) & (za >= ground)]
+    nodes_q = np.unique(np.round(np.quantile(za, np.linspace(0.0, 1.0, n_nodes)), 1)) if za.size >= n_nodes else []
+    if len(nodes_q) < 2:
+        nodes_q = np.linspace(max(lo, ground), hi, n_nodes)
+    for label, nodes in (("constant wind", [0.5 * (lo + hi)]), ("wind profile by altitude", [float(z) for z in nodes_q])):
         east, north = _current_wind(raw, nodes, comp)
         wind = {"model": "profile", "altitudes_m": [float(z) for z in nodes], "east_mps": east, "north_mps": north}
-        params = []
+        params, starts = [], {}
+        est = drift(nodes) if drift is not None else None
         for k in range(len(nodes)):
             params.append((f"environment.wind.east_mps.{k}", -60.0, 60.0, east[k]))
             params.append((f"environment.wind.north_mps.{k}", -60.0, 60.0, north[k]))
-        out.append(Candidate("wind", label, _setter({"environment.wind": wind}), params))
+            if est is not None:
+                starts[f"environment.wind.east_mps.{k}"] = est["east"][k]
+                starts[f"environment.wind.north_mps.{k}"] = est["north"][k]
+        out.append(Candidate("wind", label, _setter({"environment.wind": wind}), params, starts=starts))
     atm = raw["environment"]["atmosphere"]
     if atm.get("model", "us76") == "us76":
         out.append(Candidate("atmosphere", "temperature offset (hot or cold day)", _setter({}),
@@ -202,6 +276,10 @@ def catalogue(raw: dict, comp, channels: list[str], data_alt: np.ndarray, data_r
         cur = sensors.get(ch, {})
         out.append(Candidate("sensor_lag", f"first-order lag of {ch}", _setter({}), [],
                              [(f"sensor.{ch}.lag_s", 0.0, 30.0, float(cur.get("lag_s", 0.0)))]))
+        if ch in ("altitude_m", "v_up_mps"):
+            # GPS (geometric) versus barometric (pressure) height: a reading scaled about the ground
+            out.append(Candidate("height_reference", f"GPS versus barometric height: scale of {ch}", _setter({}), [],
+                                 [(f"sensor.{ch}.scale", -0.1, 0.1, float(cur.get("scale", 0.0)))]))
         span = max(data_range.get(ch, 1.0), 1e-6)
         out.append(Candidate("sensor_bias", f"constant offset of {ch}", _setter({}), [],
                              [(f"sensor.{ch}.bias", -0.5 * span, 0.5 * span, float(cur.get("bias", 0.0)))]))
