@@ -43,26 +43,10 @@ from .aerodynamics import apparent_mass, drag_area, enclosed_volume, opening, pa
 from .atmosphere import air
 from .pitot import pitot_reading
 from .riser import elastic_loads
+from .rotation import dcm
 from .wind import W_CONSTANT, W_NONE, gust_and_rate, mean_wind, mean_wind_gradient, wind_ned
 
 R_EARTH_M = 6371008.8  # mean Earth radius (IUGG) for the inverse-square gravity law
-
-@njit(cache=True, error_model="numpy")
-def dcm(q):
-    """Direction-cosine matrix body -> NED from a unit quaternion (scalar first)."""
-    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
-    r = np.empty((3, 3))
-    r[0, 0] = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    r[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
-    r[0, 2] = 2.0 * (q1 * q3 + q0 * q2)
-    r[1, 0] = 2.0 * (q1 * q2 + q0 * q3)
-    r[1, 1] = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    r[1, 2] = 2.0 * (q2 * q3 - q0 * q1)
-    r[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
-    r[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
-    r[2, 2] = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
-    return r
-
 
 @njit(cache=True, error_model="numpy")
 def euler_to_quat(yaw, pitch, roll):

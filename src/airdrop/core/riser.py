@@ -32,6 +32,7 @@ from numba import njit
 from . import layout as L
 from .aerodynamics import apparent_mass, drag_area, viscosity
 from .atmosphere import air
+from .rotation import state_dcm
 from .wind import mean_wind_gradient
 
 DAMPER_RAMP = 1e-3  # elongation over which the line damper engages, in line lengths
@@ -184,25 +185,6 @@ def line_tension(y, chutes, cs, rt, c):
     """Line tension of elastic canopy ``c`` at state ``y``, N (0 when not deployed)."""
     if chutes[c, L.C_RISER] != L.RISER_ELASTIC or cs[c, L.CS_DEPLOYED] == 0.0:
         return 0.0
-    q = y[L.Y_Q0:L.Y_Q3 + 1]
-    qn = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
-    from_dcm = _dcm(q / qn)
-    _, _, _, tension = line_state(y, from_dcm, chutes[c], rt[L.RT_MASS])
+    _, _, _, tension = line_state(y, state_dcm(y), chutes[c], rt[L.RT_MASS])
     return tension
 
-
-@njit(cache=True, error_model="numpy")
-def _dcm(q):
-    """Body -> NED rotation of a unit quaternion (the same as ``dynamics.dcm``, which imports this module)."""
-    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
-    r = np.empty((3, 3))
-    r[0, 0] = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    r[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
-    r[0, 2] = 2.0 * (q1 * q3 + q0 * q2)
-    r[1, 0] = 2.0 * (q1 * q2 + q0 * q3)
-    r[1, 1] = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    r[1, 2] = 2.0 * (q2 * q3 - q0 * q1)
-    r[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
-    r[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
-    r[2, 2] = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    return r

@@ -24,32 +24,15 @@ from .aerodynamics import apparent_mass, filling_distance_time
 from .atmosphere import air
 from .locate import N_PROBE
 from .riser import line_tension
+from .rotation import state_dcm
 from .steppers import dense
 from .wind import wind_ned
 
 
 @njit(cache=True, error_model="numpy")
-def _rot(y):
-    q = y[L.Y_Q0:L.Y_Q3 + 1]
-    qn = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
-    q0, q1, q2, q3 = q[0] / qn, q[1] / qn, q[2] / qn, q[3] / qn
-    r = np.empty((3, 3))
-    r[0, 0] = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    r[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
-    r[0, 2] = 2.0 * (q1 * q3 + q0 * q2)
-    r[1, 0] = 2.0 * (q1 * q2 + q0 * q3)
-    r[1, 1] = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    r[1, 2] = 2.0 * (q2 * q3 - q0 * q1)
-    r[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
-    r[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
-    r[2, 2] = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    return r
-
-
-@njit(cache=True, error_model="numpy")
 def on_deploy(e, t, y, chutes, cs, cs_before):
     """Put the packs of the elastic canopies event ``e`` deployed at their attachment points."""
-    rm = _rot(y)
+    rm = state_dcm(y)
     for c in range(chutes.shape[0]):
         pc = chutes[c]
         if pc[L.C_RISER] != L.RISER_ELASTIC or cs[c, L.CS_DEPLOYED] == 0.0 or cs_before[c, L.CS_DEPLOYED] != 0.0:
@@ -77,7 +60,7 @@ def on_deploy(e, t, y, chutes, cs, cs_before):
 
 @njit(cache=True, error_model="numpy")
 def _elongation(y, pc):
-    rm = _rot(y)
+    rm = state_dcm(y)
     b = int(pc[L.C_RISER_STATE])
     la = pc[L.C_RISER_ATTACH]
     s = 0.0

@@ -1,0 +1,37 @@
+"""Rotations: the body -> NED direction-cosine matrix of the attitude quaternion (one definition for
+every kernel).
+
+Quaternion q = (q0, q1, q2, q3), scalar first, body -> NED (Stevens, Lewis & Johnson, *Aircraft
+Control and Simulation*, 3rd ed., eq. 1.8-16).
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from . import layout as L
+
+
+@njit(cache=True, error_model="numpy")
+def dcm(q):
+    """Direction-cosine matrix body -> NED from a unit quaternion (scalar first)."""
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    r = np.empty((3, 3))
+    r[0, 0] = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
+    r[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
+    r[0, 2] = 2.0 * (q1 * q3 + q0 * q2)
+    r[1, 0] = 2.0 * (q1 * q2 + q0 * q3)
+    r[1, 1] = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
+    r[1, 2] = 2.0 * (q2 * q3 - q0 * q1)
+    r[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
+    r[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
+    r[2, 2] = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    return r
+
+
+@njit(cache=True, error_model="numpy")
+def state_dcm(y):
+    """:func:`dcm` of the state's attitude quaternion, normalised first (``layout.Y_Q0..Y_Q3``)."""
+    q = y[L.Y_Q0:L.Y_Q3 + 1]
+    return dcm(q / math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2))
