@@ -154,21 +154,17 @@ def chunk_ranges(n: int, jobs: int) -> list[tuple[int, int]]:
 
 
 def fly_cloud(job: CloudJob, n: int, jobs: int = 1) -> Cloud:
-    """Fly ``n`` samples on ``jobs`` local processes (joblib loky; in-process for one job).
+    """Fly ``n`` samples on ``jobs`` threads of this process (the Monte Carlo threads executor: the kernel runs
+    without the GIL; in-line for one job).
 
     Returns
     -------
     Cloud
         Landing offsets of the samples that landed, and the failure counts.
     """
-    ranges = chunk_ranges(n, jobs)
-    if jobs == 1 or len(ranges) == 1:
-        parts = [fly_chunk(job, a, b) for a, b in ranges]
-    else:
-        from joblib import Parallel, delayed
+    from ..montecarlo.execution import execute
 
-        parts = Parallel(n_jobs=jobs, backend="loky")(delayed(fly_chunk)(job, a, b) for a, b in ranges)
-    parts.sort(key=lambda t: t[0])
+    parts = sorted(execute(fly_chunk, job, chunk_ranges(n, jobs), jobs, "threads", None), key=lambda t: t[0])
     summ = np.vstack([p[1] for p in parts])
     errors = [e for p in parts for e in p[2]]
     ok = summ[:, L.S_STATUS] == L.STATUS_LANDED
