@@ -230,7 +230,7 @@ def test_rewrite_scenario_edits_only_what_changed(tmp_path):
     scen, _, _ = load_scenario(p, ["parachutes.main.area_m2=30"])
     new_raw = scenario_dict(scen)
     new_raw["parachutes"][0]["cd"] = 0.9
-    new_raw["sensors"] = {"altitude_m": {"lag_s": 0.0, "bias": 12.5}}
+    new_raw["sensors"] = {"altitude_m": {"lag_s": 0.0, "bias": 12.5, "scale": 0.0}}  # every Sensor key, defaults too
     text = rewrite_scenario(scen, new_raw, "# extended\n")
     assert text.startswith("# extended\n") and _comments(text)[1:] == _comments(COMMENTED)
     again, _, _ = load_scenario(_write(tmp_path / "again.yaml", text))
@@ -399,7 +399,8 @@ def test_every_parameter_of_the_packaged_scenario_edited_in_place(tmp_path):
     comp = compile_scenario(scen, base)
     rng = np.random.default_rng(3)
     changes = {path: round(float(comp.p[slot]) * (1 - 0.01 * rng.uniform(0.1, 1)) + 0.001, 6)
-               for path, slot in comp.index.items() if not path.startswith("release.rates_dps")}  # not in the file
+               for path, slot in comp.index.items()
+               if not path.startswith(("release.rates_dps", "vehicle.pitot.position_m"))}  # lists not in the file
     assert len(changes) > 60
     text = src.read_text()
     new = update_yaml_text(text, changes)

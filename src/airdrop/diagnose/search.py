@@ -226,7 +226,7 @@ def screen(joint: Joint, raws, opt: Option, lik: Likelihood, priors: Priors, chi
     by what the held effects cannot follow. The chosen candidate is then refitted jointly for real.
     """
     trial = write_values(raws, opt.parts, [], [])
-    x, chi2, jac, res = joint.fit(trial, opt.specs, max_nfev=30)
+    x, chi2, jac, res = joint.fit(trial, opt.specs, max_nfev=120)
     centre, sigma, src = priors.of([(s.name, s.lo, s.hi, s.prior_centre) for s in opt.specs])
     ev = evidence(lik, res, jac, x, centre, sigma)
     if Q is not None:
