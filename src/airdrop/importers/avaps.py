@@ -224,12 +224,7 @@ def run(file: Path, out: Path, overwrite: bool = False) -> dict:
         "rows_read": n, "rows_kept": rows_kept, "dropped": dropped, "reordered": reordered,
         "ptu_masked_equilibration": int(lag.sum()),
         "atmosphere_levels": len(atmosphere), "wind_levels": len(wind),
-        "release": release, "release_time_s": c.finite_round(r.time_s),
-        "descent_duration_s": c.finite_round(last.time_s - r.time_s),
-        "last_fix": {"time_s": c.finite_round(last.time_s), "altitude_m": c.finite_round(last.altitude_m),
-                     "north_m": c.finite_round(last.north_m, 1), "east_m": c.finite_round(last.east_m, 1),
-                     "latitude_deg": c.finite_round(last.latitude_deg, 6),
-                     "longitude_deg": c.finite_round(last.longitude_deg, 6)},
+        "release": release, **c.descent_fields(r, last),
         "placeholders": scenario["placeholders"],
         "files": files,
     }

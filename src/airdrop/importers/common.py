@@ -396,3 +396,15 @@ def finite_round(x: Any, nd: int = 3) -> float | None:
     except (TypeError, ValueError):
         return None
     return round(xf, nd) if math.isfinite(xf) else None
+
+
+def descent_fields(release_row, last_row) -> dict:
+    """The summary entries of a sonde descent: release time, duration and the last fix (rows of the
+    measured table: ``time_s``, ``altitude_m``, ``north_m``, ``east_m``, ``latitude_deg``, ``longitude_deg``)."""
+    last = last_row
+    return {"release_time_s": finite_round(release_row.time_s),
+            "descent_duration_s": finite_round(last.time_s - release_row.time_s),
+            "last_fix": {"time_s": finite_round(last.time_s), "altitude_m": finite_round(last.altitude_m),
+                         "north_m": finite_round(last.north_m, 1), "east_m": finite_round(last.east_m, 1),
+                         "latitude_deg": finite_round(last.latitude_deg, 6),
+                         "longitude_deg": finite_round(last.longitude_deg, 6)}}

@@ -163,18 +163,14 @@ def run(file: Path, out: Path, overwrite: bool = False) -> dict:
                             scenario=c.scenario_text(scenario, header, notes))
     assert len(measured) + sum(dropped.values()) == n
     last = measured.iloc[-1]
+    descent = c.descent_fields(r, last)
+    descent["last_fix"]["utc"] = (launch + timedelta(seconds=float(last.time_s))).isoformat()
     return {
         "kind": "dropsonde-nc", "file": str(file), "sonde_id": meta["sonde_id"], "aspen_version": meta["aspen"],
         "launch_utc": launch.isoformat(), "time_origin": "launch time (time units)",
         "rows_read": n, "rows_kept": len(measured), "dropped": dropped, "reordered": reordered,
         "atmosphere_levels": len(atmosphere), "wind_levels": len(wind),
-        "release": release, "release_time_s": c.finite_round(r.time_s),
-        "descent_duration_s": c.finite_round(last.time_s - r.time_s),
-        "last_fix": {"time_s": c.finite_round(last.time_s), "altitude_m": c.finite_round(last.altitude_m),
-                     "north_m": c.finite_round(last.north_m, 1), "east_m": c.finite_round(last.east_m, 1),
-                     "latitude_deg": c.finite_round(last.latitude_deg, 6),
-                     "longitude_deg": c.finite_round(last.longitude_deg, 6),
-                     "utc": (launch + timedelta(seconds=float(last.time_s))).isoformat()},
+        "release": release, **descent,
         "fall_model": {"mass_kg": mass, "chute_area_m2": area, "cd": cd},
         "placeholders": scenario["placeholders"],
         "assumptions": ["horizontal release velocity 0 (QC winds start at the wind equilibration time)"],
