@@ -140,11 +140,7 @@ def _insert(text: str, chain, node, rest: list, value) -> str:
         raise ValueError(f"cannot create list item {'.'.join(map(str, rest))} under a key the file lacks; give the whole list")
     head, sub = str(rest[0]), (_nest(rest[1:], value) if len(rest) > 1 else value)
     if node.flow_style or _in_flow(chain + [(None, node)]):
-        close = node.end_mark.index - 1
-        pos = close
-        while pos > 0 and text[pos - 1] in " \t\n":
-            pos -= 1
-        sep = ", " if node.value else ""
+        pos, sep = _flow_end(text, node)
         return _splice(text, pos, pos, f"{sep}{_key(head)}: {_inline(sub, True)}")
     indent = node.value[0][0].start_mark.column if node.value else node.start_mark.column
     pos = _line_end(text, _content_end(node))
@@ -153,13 +149,18 @@ def _insert(text: str, chain, node, rest: list, value) -> str:
     return _splice(text, pos, pos, prefix + line)
 
 
+def _flow_end(text: str, node) -> tuple[int, str]:
+    """Where a new entry goes in a flow collection (before its closing bracket, after the last entry) and
+    the separator it needs."""
+    pos = node.end_mark.index - 1
+    while pos > 0 and text[pos - 1] in " \t\n":
+        pos -= 1
+    return pos, (", " if node.value else "")
+
+
 def _append_item(text: str, chain, node, item) -> str:
     if node.flow_style or not node.value:
-        close = node.end_mark.index - 1
-        pos = close
-        while pos > 0 and text[pos - 1] in " \t\n":
-            pos -= 1
-        sep = ", " if node.value else ""
+        pos, sep = _flow_end(text, node)
         return _splice(text, pos, pos, f"{sep}{_inline(item, True)}")
     first = node.value[0].start_mark.index
     dash = text.rfind("-", 0, first)
