@@ -39,6 +39,7 @@ def test_unknown_vehicle_yields_placeholders_that_validate_names(tmp_path):
     scn = yaml.safe_load((tmp_path / "a" / "scenario.yaml").read_text())
     expected = {"vehicle.mass_kg", "vehicle.inertia_kgm2", "vehicle.reference_area_m2", "parachutes.drogue.cd",
                 "parachutes.drogue.area_m2", "parachutes.main.cd", "parachutes.main.area_m2",
+                "parachutes.drogue.offset_m", "parachutes.main.offset_m",
                 "environment.ground_altitude_m", "sequence.main_deploy.when.altitude_m"}
     assert set(scn["placeholders"]) == set(s["placeholders"]) == expected
     assert scn["vehicle"]["mass_kg"] != 9.214 and "Genesis" not in (tmp_path / "a" / "scenario.yaml").read_text()
@@ -274,6 +275,9 @@ def test_balloon_release_state_from_the_data(tmp_path):
     rel = s["release"]
     assert rel["speed_mps"] * math.sin(math.radians(rel["flight_path_deg"])) == pytest.approx(v0, abs=0.5)
     assert "vehicle.mass_kg" in s["placeholders"]
+    # the canopy's place behind the payload is not in the log either: a named guess, not a silent one
+    scn = yaml.safe_load((tmp_path / "scenario.yaml").read_text())
+    assert "parachutes.main.offset_m" in s["placeholders"] and "parachutes.main.offset_m" in scn["placeholders"]
 
 
 def test_three_axis_accelerometer_gives_the_magnitude(tmp_path):

@@ -13,10 +13,11 @@ source:
   - "only the product is known, so cd = 1.5 is an assumed split (area = Cd*S / 1.5)."
   - "inertia_kgm2 / reference_area_m2: a 2.6 m, 94 mm tube of that mass (plausible, not measured)."
   - "ground_altitude_m: launch site 39.38895 N, 8.28837 W, 160 m MSL (RocketPy's Genesis example)."
+  - "offset_m 0.5 (each canopy behind the centre of mass, as a rigid riser): plausible for a short shock cord, not measured."
 mass_kg: 9.214
 inertia_kgm2: [0.01018, 5.191, 5.191]
 reference_area_m2: 0.00694
 cd: 0.0
 ground_altitude_m: 160.0
-drogue: {cd: 1.5, cds_m2: 0.285}
-main: {cd: 1.5, cds_m2: 1.1, deploy_agl_m: 870.0}
+drogue: {cd: 1.5, cds_m2: 0.285, offset_m: 0.5}
+main: {cd: 1.5, cds_m2: 1.1, deploy_agl_m: 870.0, offset_m: 0.5}

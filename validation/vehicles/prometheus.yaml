@@ -8,10 +8,11 @@ source:
   - "at 457 m above the pad (the altimeter's barometric setting)."
   - "inertia_kgm2 / reference_area_m2: a 3 m, 155 mm tube of that mass (plausible, not measured)."
   - "ground_altitude_m: the team's pad elevation 1401 m MSL (the GPS reads ~1394 m there)."
+  - "offset_m 0.5 (each canopy behind the centre of mass, as a rigid riser): plausible for a short shock cord, not measured."
 mass_kg: 16.9
 inertia_kgm2: [0.05075, 12.68, 12.68]
 reference_area_m2: 0.01887
 cd: 0.0
 ground_altitude_m: 1401.0
-drogue: {cd: 1.6, cds_m2: 0.467}
-main: {cd: 2.2, cds_m2: 5.78, deploy_agl_m: 457.0}
+drogue: {cd: 1.6, cds_m2: 0.467, offset_m: 0.5}
+main: {cd: 2.2, cds_m2: 5.78, deploy_agl_m: 457.0, offset_m: 0.5}

@@ -42,6 +42,7 @@ WIND_BIN_M = 50.0  # altitude bins of the ascent wind profile
 # payload guess: EOSS payload strings weigh a few kg; only m/(Cd*S) is identifiable from the data
 GUESS_MASS_KG = 3.0
 GUESS_CD = 0.8
+GUESS_OFFSET_M = 1.0  # canopy's centre of pressure behind the payload's centre of mass, m
 # payload box guess: a cube of side GUESS_BOX_M holding GUESS_MASS_KG (a foam box of ~190 kg/m3);
 # the inertia of a homogeneous cube about any axis through its centre is m d^2 / 6. The descent
 # hardly depends on it (the attitude settles under the canopy): 19,231 steps at 0.03 kg m2,
@@ -143,8 +144,8 @@ def run(file: Path, out: Path, *, overwrite: bool = False) -> dict:
     v_up0 = float(v_up[0]) if np.isfinite(v_up[0]) else 0.0
     release = c.release_state(z0, v_n[0], v_e[0], v_up0, lat0, lon0)
     scen = _scenario(f"eoss-{file.stem}", ground, release, wind, ratio)
-    scen["placeholders"] = ["parachutes.main.area_m2", "parachutes.main.cd", "vehicle.inertia_kgm2",
-                            "vehicle.mass_kg", "vehicle.reference_area_m2"]
+    scen["placeholders"] = ["parachutes.main.area_m2", "parachutes.main.cd", "parachutes.main.offset_m",
+                            "vehicle.inertia_kgm2", "vehicle.mass_kg", "vehicle.reference_area_m2"]
     header = [f"Imported by `airdrop import eoss` from {file.name}.",
               "Time zero is burst (highest GPS altitude); release state from GPS there."]
     notes = {"environment": ["ground_altitude_m: GPS altitude at the landing site (m MSL)."
@@ -159,7 +160,8 @@ def run(file: Path, out: Path, *, overwrite: bool = False) -> dict:
              "release": ["Vertical speed at burst from the record (slope of the first 2 s of descent);",
                          "horizontal velocity from the GPS ground speed."],
              "placeholders": ["PLACEHOLDERS: guesses, not in the log (airdrop validate lists them)."],
-             "parachutes": [f"cd {GUESS_CD:g} is a GUESS; area_m2 = mass / (m/(Cd*S) * cd)."]}
+             "parachutes": [f"cd {GUESS_CD:g} is a GUESS; area_m2 = mass / (m/(Cd*S) * cd).",
+                            f"offset_m {GUESS_OFFSET_M:g} (canopy behind the payload's centre of mass) is a GUESS."]}
     files = c.write_outputs(out, overwrite, measured=measured, wind=wind if len(wind) >= 2 else None,
                             scenario=c.scenario_text(scen, header, notes))
     assert len(measured) + sum(dropped.values()) == n
@@ -217,6 +219,6 @@ def _scenario(name: str, ground: float, release: dict, wind: pd.DataFrame, ratio
         "vehicle": {"mass_kg": GUESS_MASS_KG, "inertia_kgm2": [round(GUESS_MASS_KG * GUESS_BOX_M ** 2 / 6.0, 5)] * 3,
                     "reference_area_m2": 0.06, "cd": 0.0},
         "release": release,
-        "parachutes": [c.parachute("main", GUESS_CD, GUESS_MASS_KG / (ratio * GUESS_CD), 1.0)],
+        "parachutes": [c.parachute("main", GUESS_CD, GUESS_MASS_KG / (ratio * GUESS_CD), GUESS_OFFSET_M)],
         "sequence": [{"name": "open", "when": {"time_s": 0}, "deploy": ["main"]}],
     }

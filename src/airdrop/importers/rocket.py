@@ -29,6 +29,7 @@ from .vehicle import VehicleSpec
 PLACEHOLDER_MASS_KG = 10.0
 PLACEHOLDER_TUBE = (2.0, 0.1)  # length, diameter (m): inertia and body cross-section
 PLACEHOLDER_CD = 1.5  # splits a Cd*S from the descent rate into cd and area
+PLACEHOLDER_OFFSET_M = 0.5  # canopy's centre of pressure behind the centre of mass (a short shock cord)
 FROZEN_HOLD_S = 10.0  # a position repeated this long while the barometer moves is a frozen receiver
 FROZEN_DZ_M = 30.0
 
@@ -336,7 +337,11 @@ def _vehicle_block(spec: VehicleSpec, stage, alt, v_up, atm, placeholders: list)
             cd = given.cd if given is not None and given.cd is not None else PLACEHOLDER_CD
             ca = (cd, cds / cd)
             placeholders.extend(f"parachutes.{name}.{k}" for k in ("cd", "area_m2"))
-        chutes[name] = ca
+        offset = given.offset_m if given is not None else None
+        if offset is None:
+            offset = PLACEHOLDER_OFFSET_M
+            placeholders.append(f"parachutes.{name}.offset_m")
+        chutes[name] = (*ca, offset)
     notes.append("body cd: the parachutes' Cd*S carry all the drag unless the description gives cd.")
     return veh, chutes, notes
 
@@ -348,7 +353,7 @@ def _scenario(name: str, ground: float, release: dict, veh: dict, chutes: dict, 
         "environment": {"ground_altitude_m": float(ground), "atmosphere": atmosphere, "wind": {"model": "none"}},
         "vehicle": veh,
         "release": release,
-        "parachutes": [c.parachute("drogue", *chutes["drogue"], 0.5), c.parachute("main", *chutes["main"], 0.5)],
+        "parachutes": [c.parachute("drogue", *chutes["drogue"]), c.parachute("main", *chutes["main"])],
         "sequence": [{"name": "apogee", "when": {"time_s": 0}, "deploy": ["drogue"]},
                      {"name": "main_deploy", "when": {"altitude_m": round(float(deploy_msl), 2)},
                       "deploy": ["main"], "release": ["drogue"]}],

@@ -13,6 +13,7 @@ The description is a small YAML file (safe-loaded), every key optional::
     ground_altitude_m: 160          # pad elevation, m MSL
     drogue: {cd: 1.5, area_m2: 0.19}                       # or diameter_m, or cds_m2 with cd
     main: {cd: 1.5, area_m2: 0.7333, deploy_agl_m: 870}    # the altimeter's (barometric) setting
+                                    # offset_m: canopy behind the centre of mass, m (default 0.5, placeholder)
 
 ``import --set KEY=VALUE`` sets or overrides one key of it (dotted for the parachutes:
 ``main.deploy_agl_m=457``). Whatever stays unknown is written into the scenario as a value
@@ -45,6 +46,7 @@ class Chute(_Strict):
     diameter_m: Pos | None = None
     cds_m2: Pos | None = None
     deploy_agl_m: float | None = None
+    offset_m: Pos | None = None  # canopy's centre of pressure behind the payload's centre of mass, m
 
     @model_validator(mode="after")
     def _size(self):
