@@ -126,3 +126,47 @@ def test_diagnose_wind_candidate_keeps_the_vertical_air_motion():
     comp = compile_scenario(validate_data(data))
     assert vertical_wind(comp.p, 1500.0)[0] == pytest.approx(0.0)
     assert "environment.wind.vertical_mps" not in comp.index and comp.p[L.G_VUP_NODE_MPS] == 0.4
+
+
+def test_a_profile_node_moved_by_path_moves_its_vertical_air_node_as_the_yaml_does():
+    """``up_mps`` at a profile's own ``altitudes_m``: ``environment.wind.altitudes_m.K`` written by
+    path (``--set``, a dispersion, an identify ``--param``, a diagnose candidate) moves vertical node K
+    too, so the flight is the one of the YAML edited (bitwise: the same arrays reach the kernel)."""
+    import copy
+
+    import pandas as pd
+
+    from airdrop.identify.problem import make_problem, simulate_channels
+    from airdrop.scenario.compile import run_batch
+    from airdrop.scenario.loaded import load
+
+    data = scenario(z0=2500.0)
+    data["environment"]["wind"] = {"model": "profile", "altitudes_m": [0.0, 1000.0, 2500.0], "east_mps": [1.0, 3.0, 6.0],
+                                   "north_mps": [0.0, 1.0, 0.0], "up_mps": [0.0, 3.0, 0.0]}
+    path, moved = "environment.wind.altitudes_m.1", 1800.0
+    edited = copy.deepcopy(data)
+    edited["environment"]["wind"]["altitudes_m"][1] = moved
+    truth = run_one(compile_scenario(validate_data(edited)))
+    comp = compile_scenario(validate_data(data))
+    assert truth.summary[L.S_LAND_TIME] != run_one(comp).summary[L.S_LAND_TIME]  # the node matters
+    # --set (the mapping edited, validated again)
+    via_set = run_one(compile_scenario(load(data, set={path: moved}).scenario))
+    assert np.array_equal(via_set.traj, truth.traj)
+    # by slot, as dispersions and identify write rows of the parameter vector
+    p = comp.p.copy()
+    p[comp.index[path]] = moved
+    assert np.array_equal(run_one(comp, p).traj, truth.traj)
+    assert comp.p[L.G_VUP_NODE_ALT + 1] == 1000.0  # the nominal vector is left alone
+    t_out = np.linspace(0.0, 100.0, 51)
+    ecomp = compile_scenario(validate_data(edited))
+    _, _, ref, n = run_batch(ecomp, ecomp.p, t_out=t_out)
+    _, _, both, nb = run_batch(comp, np.stack([comp.p, p]), t_out=t_out)
+    assert nb[1] == n[0] == t_out.size and np.array_equal(both[1, :n[0]], ref[0, :n[0]])
+    # identify: a --param on the node
+    obs = pd.DataFrame({"time_s": t_out, "v_up_mps": ref[0, :n[0], L.T_V_UP]})
+    fit = simulate_channels(make_problem(comp, obs, [(path, 1200.0, 2200.0)], ["v_up_mps"], n_jobs=1), [[moved]])
+    fit_edited = simulate_channels(make_problem(ecomp, obs, [(path, 1200.0, 2200.0)], ["v_up_mps"], n_jobs=1), [[moved]])
+    assert np.array_equal(fit, fit_edited)
+    assert np.allclose(fit[0, :, 0], obs["v_up_mps"], rtol=0.0, atol=1e-9)  # identify stops at the last time
+    # `airdrop params` lists the node once, under the profile's path
+    assert path in comp.index and not any(k.startswith("environment.wind.up_altitudes_m") for k in comp.index)

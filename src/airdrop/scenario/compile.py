@@ -54,6 +54,9 @@ class Compiled:
     aero_coef: np.ndarray
     opts: np.ndarray
     base_dir: Path = field(default_factory=Path.cwd)
+    # (source, copy) slot pairs: a slot no path owns that always equals one a path owns (the
+    # vertical-air nodes at a profile's altitudes_m); run_one/run_batch apply them (see tied)
+    ties: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
 
     @property
     def n_chutes(self) -> int:
@@ -77,8 +80,12 @@ def _gust_duration(s: Scenario) -> float:
     return min(s.solver.max_time_s, 600.0 + drop / 2.0)
 
 
-def _vertical_wind(w, p: np.ndarray, put) -> None:
-    """Mean vertical air motion (``vertical_mps`` or ``up_mps`` nodes) into the G_VUP_* slots."""
+def _vertical_wind(w, p: np.ndarray, put, ties: list) -> None:
+    """Mean vertical air motion (``vertical_mps`` or ``up_mps`` nodes) into the G_VUP_* slots.
+
+    ``up_mps`` without ``up_altitudes_m`` sits at the profile's ``altitudes_m``: node k's altitude slot
+    is then tied to ``environment.wind.altitudes_m.k`` (appended to ``ties``), so a value written
+    there by path (dispersions, ``--param``) moves both nodes, as editing the YAML does."""
     if w.up_mps is None:  # a constant (0: none), always a parameter path
         p[L.G_VUP_NODES] = 1.0
         p[L.G_VUP_NODE_ALT] = 0.0
@@ -89,6 +96,8 @@ def _vertical_wind(w, p: np.ndarray, put) -> None:
     own = w.up_altitudes_m is not None
     for k in range(len(alts)):
         put(f"environment.wind.up_altitudes_m.{k}" if own else "", L.G_VUP_NODE_ALT + k, alts[k])
+        if not own:
+            ties.append((L.G_WIND_NODE_ALT + k, L.G_VUP_NODE_ALT + k))
         put(f"environment.wind.up_mps.{k}", L.G_VUP_NODE_MPS + k, ups[k])
 
 
@@ -166,7 +175,8 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
             put(f"environment.wind.altitudes_m.{k}", L.G_WIND_NODE_ALT + k, w.altitudes_m[k])
             put(f"environment.wind.east_mps.{k}", L.G_WIND_NODE_EAST + k, w.east_mps[k])
             put(f"environment.wind.north_mps.{k}", L.G_WIND_NODE_NORTH + k, w.north_mps[k])
-    _vertical_wind(w, p, put)
+    ties: list[tuple[int, int]] = []
+    _vertical_wind(w, p, put, ties)
     p[L.G_TURB_SCALE] = 0.0
     if env.turbulence is not None:
         put("environment.turbulence.scale", L.G_TURB_SCALE, env.turbulence.scale)
@@ -279,7 +289,8 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
     opts[L.O_METHOD] = {"auto": 0, "explicit": 1, "rosenbrock": 2}[sv.method]
     mach_axis, alpha_axis, aero_coef = aero_tables(s, base)
     comp = Compiled(s, p, idx, names, enames, ev_int, deploy, release, atmosphere_state(s, base), WIND_CODES[w.model],
-                    wind_table(s, base), np.zeros((0, 4)), mach_axis, alpha_axis, aero_coef, opts, base)
+                    wind_table(s, base), np.zeros((0, 4)), mach_axis, alpha_axis, aero_coef, opts, base,
+                    np.array(ties, dtype=np.int64).reshape(-1, 2))
     comp.gtab = comp.gust_table(None)
     return comp
 
@@ -316,9 +327,20 @@ class Flight:
         return text
 
 
+def tied(comp: Compiled, P: np.ndarray) -> np.ndarray:
+    """``P`` (a parameter vector or rows of them) with every tied slot equal to its source
+    (:attr:`Compiled.ties`); a copy when any differs, ``P`` itself otherwise."""
+    src, dst = comp.ties[:, 0], comp.ties[:, 1]
+    if src.size == 0 or np.array_equal(P[..., dst], P[..., src]):
+        return P
+    P = P.copy()
+    P[..., dst] = P[..., src]
+    return P
+
+
 def run_one(comp: Compiled, p: np.ndarray | None = None, trajectory: bool = True, gtab: np.ndarray | None = None) -> Flight:
     """Fly ``comp`` (or the parameter vector ``p``) once."""
-    p = comp.p if p is None else np.ascontiguousarray(p, dtype=float)
+    p = comp.p if p is None else tied(comp, np.ascontiguousarray(p, dtype=float))
     gt = comp.gtab if gtab is None else gtab
     ne = len(comp.event_names)
     t_out = output_times(comp) if trajectory else np.zeros(0)
@@ -347,7 +369,7 @@ def run_batch(comp: Compiled, P: np.ndarray, gtabs: np.ndarray | None = None, t_
     -------
     (summaries (n, N_SUMMARY), events (n, n_events, N_EVREC), trajectories (n, rows, N_TRAJ), rows (n,))
     """
-    P = np.ascontiguousarray(np.atleast_2d(P), dtype=float)
+    P = tied(comp, np.ascontiguousarray(np.atleast_2d(P), dtype=float))
     ns = P.shape[0]
     ne = len(comp.event_names)
     if gtabs is None:
