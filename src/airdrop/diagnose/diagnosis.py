@@ -41,7 +41,7 @@ from ..core import layout as L
 from ..errors import InputError
 from ..identify.optimisers import parameter_uncertainty
 from ..identify.problem import fly_sampled
-from ..identify.sampling import CONTINUATION
+from ..identify.sampling import CONTINUATION, sampled
 from ..scenario import scenario_dict, validate_data
 from ..scenario.compile import compile_scenario
 from .dragvariable import drag_verdict
@@ -56,7 +56,7 @@ from .effects import (
 from .explanations import pooled, search
 from .priors import __doc__ as _PRIORS_DOC
 from .report import report_text
-from .residuals import _stage_and_state, describe_residuals
+from .residuals import _stage_and_state, baseline_flight, describe_residuals
 from .scoring import IDENTIFIED_MIN_EIG
 from .search import (
     AMBIGUOUS,
@@ -140,6 +140,13 @@ class Fitter:
                 comp = self._compiled.setdefault(key, comp)
                 self._keys[id(comp)] = key
         return comp
+
+    def remember(self, comp, p: np.ndarray, sim: np.ndarray) -> None:
+        """Keep ``sim`` (n_t, n_channels), flown elsewhere, as the sampled channels of the row ``p`` of
+        ``comp`` (a compiled scenario of :meth:`compile`): :meth:`simulate` then does not fly it again."""
+        with self._lock:
+            self.evaluations += 1
+            self._flights[(self._keys[id(comp)], p.tobytes())] = sim.copy()
 
     def _fly(self, comp, P: np.ndarray) -> np.ndarray:
         """Sampled channels of the rows of ``P``; a row flown before (same scenario, same values) is not
@@ -226,11 +233,13 @@ def _setup(raw: dict, base: Path, data, channels: list[str], sigma: dict | None,
         raise InputError(f"diagnose: {name}: cannot estimate the noise of {', '.join(bad)}; give --sigma CHANNEL=VALUE")
     fit = Fitter(raw, base, times, values, channels, sig)
     comp0 = fit.compile(raw)
+    flight0 = baseline_flight(comp0, times)  # flown once: the baseline's channels, stages, flow and line stretch
+    fit.remember(comp0, comp0.p, sampled(flight0, times, channels)[0])
     sim0 = fit.simulate(raw, comp0, [], [], np.zeros((1, 0)))
     # failed flights (never a landing: flights continue past the ground) cost a fixed finite
     # penalty, set once before anything is scored, the same for the baseline and every candidate
     fit.penalty = 10.0 * max(1e3, float(np.nanmax(np.abs((sim0[0] - values) / sig))))
-    stages, alt, qbar, fired = _stage_and_state(comp0, times)
+    stages, alt, qbar, fired = _stage_and_state(comp0, times, flight0)
     baseline_desc = describe_residuals(times, sim0[0] - values, channels, sig, stages, alt, qbar)
     active, opened = [], []  # which parachutes matter for these data
     for e in raw.get("sequence", []):
@@ -248,17 +257,17 @@ def _setup(raw: dict, base: Path, data, channels: list[str], sigma: dict | None,
     cands = catalogue(raw, comp0, channels, alt_ref[np.isfinite(alt_ref)] if np.isfinite(alt_ref).any() else alt, ranges,
                       active, opened, drift=lambda nodes: drift_wind(times, values, channels, nodes),
                       humidity_pct=float(np.nanmedian(rh)) if np.isfinite(rh).any() else None,
-                      flow=baseline_flow(comp0, times),
-                      line_stretch=_line_stretch(comp0, times, values, channels, sig, deploy_t))
+                      flow=baseline_flow(flight0, times),
+                      line_stretch=_line_stretch(comp0, flight0, times, values, channels, sig, deploy_t))
     return FlightSetup(name, raw, fit, sim0, baseline_desc, cands)
 
 
-def _line_stretch(comp, times, values, channels, sig, deploy_t) -> dict:
-    """Line stretch seen by an accelerometer (effects.line_stretch_delays), with the baseline's airspeed at
-    each deploy event (the last data time before it)."""
+def _line_stretch(comp, flight0, times, values, channels, sig, deploy_t) -> dict:
+    """Line stretch seen by an accelerometer (effects.line_stretch_delays), with the baseline's airspeed
+    (``flight0``: residuals.baseline_flight) at each deploy event (the last data time before it)."""
     seen = line_stretch_delays(times, values, channels, sig, deploy_t)
     if seen:
-        vq = fly_sampled(comp, comp.p[None], times, ["airspeed_mps", "qbar_pa"])[0]
+        vq = sampled(flight0, times, ["airspeed_mps", "qbar_pa"])[0]
         for name, rec in seen.items():
             k = max(int(np.searchsorted(times, deploy_t[name], side="right")) - 1, 0)
             v, q = float(vq[k, 0]), float(vq[k, 1])

@@ -23,6 +23,7 @@ from typing import Callable
 import numpy as np
 
 from ..scenario import set_path
+from .residuals import flight_rows
 
 EFFECTS = ("wind", "atmosphere", "drag_coefficient", "drag_law", "apparent_mass", "inflation", "mass",
            "height_reference", "sensor_lag", "sensor_bias", "riser_elasticity", "vertical_air", "humidity")
@@ -485,18 +486,16 @@ SPLINE_KNOTS = (2, 3, 5)  # knot counts offered (4 left out to keep the search c
 SPLINE_FACTOR_BOX = (0.2, 5.0)  # search box of a spline factor on cd, -
 
 
-def baseline_flow(comp, times: np.ndarray) -> dict[str, np.ndarray]:
-    """Flow variables of the flight as given at the data times: altitude (m), Mach number, dynamic pressure
-    (Pa) and Reynolds number per metre of length (rho V / mu, 1/m; mu by Sutherland's law, US76 eq. 51, at
-    the temperature (V / M)^2 / (gamma R)); NaN where the flight has ended."""
+def baseline_flow(flight: tuple, times: np.ndarray) -> dict[str, np.ndarray]:
+    """Flow variables of the flight as given (``flight``: :func:`~airdrop.diagnose.residuals.baseline_flight`)
+    at the data times: altitude (m), Mach number, dynamic pressure (Pa) and Reynolds number per metre of
+    length (rho V / mu, 1/m; mu by Sutherland's law, US76 eq. 51, at the temperature (V / M)^2 / (gamma R));
+    NaN where the flight has ended."""
     from ..core.aerodynamics import viscosity
     from ..core.atmosphere import GAMMA, R_AIR
     from ..core.layout import TRAJ_COLUMNS
-    from ..scenario.compile import run_batch
 
-    _, _, trajs, rows = run_batch(comp, comp.p[None], t_out=times, event_rows=False)
-    tr = trajs[0, :times.size].copy()
-    tr[rows[0]:] = np.nan
+    tr = flight_rows(flight, times)
     col = {c: k for k, c in enumerate(TRAJ_COLUMNS)}
     v, mach, qbar = tr[:, col["airspeed_mps"]], tr[:, col["mach"]], tr[:, col["qbar_pa"]]
     ok = np.isfinite(v) & (v > 0.1) & np.isfinite(mach) & (mach > 0.0) & (qbar > 0.0)

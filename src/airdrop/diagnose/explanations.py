@@ -54,6 +54,7 @@ class Context:
     chi2_0: float
     hold_0: float
     pool_threads: int
+    lik0: Likelihood  # the AR(1) likelihood of the baseline's residuals r0 (round 1, whole explanations)
 
 
 @dataclasses.dataclass
@@ -92,7 +93,8 @@ def context(setups, pool_threads: int) -> tuple[Context, Explanation]:
     chi2_0 = float(np.sum(r0 ** 2))
     ctx = Context(joint, raws0, sum(f.n for f in fitters), Priors(raws0[0], fitters[0].base, ranges),
                   options([s.catalogue for s in setups], [s.name for s in setups]), r0, chi2_0,
-                  joint.holdout_rmse(raws0, [], np.zeros(0)), pool_threads)
+                  joint.holdout_rmse(raws0, [], np.zeros(0)), pool_threads,
+                  Likelihood(r0, joint.labels_all, joint.n_channels))
     return ctx, Explanation([], [], [], np.zeros(0), chi2_0, ctx.hold_0, r0, [], set())
 
 
@@ -105,7 +107,9 @@ def _round_results(ctx: Context, ex: Explanation, lik, Q) -> list[dict]:
     todo = [i for i, opt in enumerate(ctx.opts) if i not in ex.dropped and (opt.effect, opt.scope) not in in_use
             and not taken & {spec_key(s) for s in opt.specs}]  # not one whose parameters an accepted effect fits
     # the candidates are independent fits: screened side by side in threads (the flights release the GIL),
-    # the most expensive (most parameters) first so that the last to finish is a cheap one
+    # the most expensive (most parameters) first so that the last to finish is a cheap one. A pool of its
+    # own, not the fitters' (diagnosis.diagnose_flights): a screen waits on the fitters' pool for the rows
+    # of its batches, and waiting on a pool from inside it deadlocks once every worker is such a screen
     order = sorted(todo, key=lambda i: -len(ctx.opts[i].specs))
     with ThreadPoolExecutor(ctx.pool_threads) as pool:
         done = dict(zip(order, pool.map(lambda i: screen(ctx.joint, raws, ctx.opts[i], lik, ctx.priors, ex.chi2,
@@ -137,7 +141,7 @@ def _log_entry(rnd, r, n) -> dict:
 
 def screen_round(ctx: Context, ex: Explanation, rnd: int) -> tuple[list[dict], Likelihood]:
     """Every candidate of round ``rnd`` on top of ``ex``, logged in ``ex.tried``."""
-    lik = Likelihood(ex.r, ctx.joint.labels_all, ctx.joint.n_channels)
+    lik = ctx.lik0 if ex.r is ctx.r0 else Likelihood(ex.r, ctx.joint.labels_all, ctx.joint.n_channels)
     Q = None
     if ex.specs:  # the accepted effects' Jacobian at their values: their linear response (search.profile_basis)
         _, _, jac_acc, _ = ctx.joint.fit(write_values(ctx.raws0, ex.parts, [], []),
@@ -225,8 +229,7 @@ def whole_score(ctx: Context, ex: Explanation) -> float:
     fixed = [dataclasses.replace(s, start=v) for s, v in zip(ex.specs, ex.x)]
     _, _, jac, res = ctx.joint.fit(write_values(ctx.raws0, ex.parts, [], []), fixed, max_nfev=1)
     centre, sigma, _ = ctx.priors.of([(s.name, s.lo, s.hi, s.prior_centre) for s in ex.specs])
-    lik0 = Likelihood(ctx.r0, ctx.joint.labels_all, ctx.joint.n_channels)
-    return evidence(lik0, res, jac, ex.x, centre, sigma)["score"]
+    return evidence(ctx.lik0, res, jac, ex.x, centre, sigma)["score"]
 
 
 def compare(ctx: Context, lines: list[Explanation]) -> tuple[int, list[dict]]:

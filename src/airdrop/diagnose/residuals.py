@@ -7,13 +7,27 @@ import numpy as np
 from ..core import layout as L
 
 
-def _stage_and_state(comp, times):
-    """Stage names, altitude and qbar of the nominal flight at the data times, and its event times."""
+def baseline_flight(comp, times: np.ndarray) -> tuple:
+    """The scenario as given flown once at the data times: :func:`~airdrop.scenario.compile.run_batch`'s
+    (summaries, events, trajectories, rows) of the one row ``comp.p``, shared by everything that needs it."""
     from ..scenario.compile import run_batch
 
-    _, ev, trajs, rows = run_batch(comp, comp.p[None], t_out=times, event_rows=False)
+    return run_batch(comp, comp.p[None], t_out=times, event_rows=False)
+
+
+def flight_rows(flight: tuple, times: np.ndarray) -> np.ndarray:
+    """The trajectory of :func:`baseline_flight` at the data times, NaN after the flight ended."""
+    _, _, trajs, rows = flight
     tr = trajs[0, :times.size].copy()
     tr[rows[0]:] = np.nan
+    return tr
+
+
+def _stage_and_state(comp, times, flight: tuple):
+    """Stage names, altitude and qbar of the nominal flight (:func:`baseline_flight`) at the data times,
+    and its event times."""
+    ev = flight[1]
+    tr = flight_rows(flight, times)
     col = {c: k for k, c in enumerate(L.TRAJ_COLUMNS)}
     stage = tr[:, col["stage"]]
     stage_idx = np.where(np.isfinite(stage), stage, -1).astype(int)

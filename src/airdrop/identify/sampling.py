@@ -43,8 +43,14 @@ def fly_sampled(comp: Compiled, P: np.ndarray, times: np.ndarray, channels, cont
     ndarray, (n, n_t, n_channels)
         NaN for flights that failed (diverged, step cap), and after landing unless ``continued``.
     """
+    return sampled(run_batch(comp, P, t_out=times, event_rows=False), times, channels, continued)
+
+
+def sampled(flights: tuple, times: np.ndarray, channels, continued: bool = True) -> np.ndarray:
+    """:func:`fly_sampled` of flights already flown: ``flights`` is what
+    :func:`~airdrop.scenario.compile.run_batch` returned for ``t_out=times, event_rows=False``."""
     cols = [_TRAJ_INDEX[c] for c in channels]
-    summ, _, trajs, rows = run_batch(comp, P, t_out=times, event_rows=False)
+    summ, _, trajs, rows = flights
     out = trajs[:, :times.size][:, :, cols].copy()
     for i in range(out.shape[0]):
         k = int(rows[i])

@@ -462,7 +462,7 @@ def run_montecarlo(scenario_path=None, out="results/mc", n: int = 1000, seed: in
     return summary
 
 
-def _prefetch_statistics() -> threading.Thread:
+def _prefetch_statistics() -> None:
     """Import what the statistics need after the flights (pandas, statsmodels' Lilliefors test) on a
     thread while the flights run: the kernel releases the GIL, so in a fresh process these seconds of
     imports overlap with the flights instead of following them."""
@@ -474,9 +474,7 @@ def _prefetch_statistics() -> threading.Thread:
 
             statistics.lilliefors_test()
 
-    th = threading.Thread(target=work, name="airdrop-prefetch", daemon=True)
-    th.start()
-    return th
+    threading.Thread(target=work, name="airdrop-prefetch", daemon=True).start()
 
 
 def _in_memory(job: MonteCarloJob, n: int, size: int, jobs: int, backend: str, scheduler) -> dict:
