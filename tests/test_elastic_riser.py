@@ -6,7 +6,11 @@
   lines, line stretch, snatch and an inflation (still air, constant gravity, drag-free payload, so the
   payload's work is m g dh, computed here).
 - As the line stiffness grows the elastic model's landing and opening load approach the rigid model
-  of the same system (canopy mass moved into the payload, the canopy at the line's end).
+  of the same system (the same vehicle mass, the canopy at the line's end).
+- Deployment: the packed canopy is part of the payload until its deploy event; there it leaves as a
+  point mass at the attachment point, and the two parts' linear and angular momentum add up to the
+  payload's before (two-body truth built here), also inside a flight (a drag-free free fall keeps
+  M (v0 + g t) whatever its parts do); before the event the flight is the rigid model's.
 - Two peaks: the snatch at line stretch and the opening peak during inflation.
 """
 
@@ -35,7 +39,8 @@ def rho_us76(z):
 
 
 def elastic_drop(riser=None, inflation=None, canopy_mass_kg=M_C, **solver):
-    data = reference_drop()
+    """The payload M_P with its canopy packed (vehicle.mass_kg holds it, as for the rigid riser)."""
+    data = reference_drop(**{"vehicle.mass_kg": M_P + canopy_mass_kg})
     data["environment"]["gravity"] = {"model": "constant"}
     data["release"]["speed_mps"] = V0
     data["parachutes"][0]["offset_m"] = L0
@@ -54,10 +59,11 @@ def test_energy_bookkeeping_closes():
     rs = s[L.S_RISER_STATE:L.S_RISER_STATE + L.N_RISER_STATE]
     y = s[L.S_STATE:L.S_STATE + L.N_STATE]
     assert np.isfinite(f.events[0, L.R_T_LS]) and f.events[0, L.R_T_LS] + 1.0 < s[L.S_LAST_TIME]  # filled
-    # just after deployment: drag-free free fall of both, the pack ejected upward at V_EJECT
+    # just after deployment: drag-free free fall of both, the pack ejected upward at V_EJECT and the
+    # payload's recoil M_C V_EJECT / M_P downward (momentum)
     v_d = V0 + G0 * T_DEPLOY
     h_d = 3000.0 - (V0 * T_DEPLOY + 0.5 * G0 * T_DEPLOY ** 2)
-    e0 = 0.5 * M_P * v_d ** 2 + 0.5 * M_C * (v_d - V_EJECT) ** 2
+    e0 = 0.5 * M_P * (v_d + M_C * V_EJECT / M_P) ** 2 + 0.5 * M_C * (v_d - V_EJECT) ** 2
     # at the end: the payload's and the canopy's kinetic energy (alpha11 = k11 rho 2/3 pi R_p^3, full canopy)
     vp = np.linalg.norm(y[L.Y_U:L.Y_W + 1])
     vc = np.linalg.norm(rs[L.RS_VN:L.RS_VD + 1])
@@ -101,8 +107,7 @@ def constant_air(comp):
 
 def rigid_twin():
     """The same system with a rigid riser: the canopy mass in the payload, the canopy L0 behind it."""
-    data = elastic_drop(canopy_mass_kg=M_C_LIGHT)
-    data["vehicle"]["mass_kg"] = M_P + M_C_LIGHT
+    data = elastic_drop(canopy_mass_kg=M_C_LIGHT)  # vehicle.mass_kg M_P + M_C_LIGHT in both
     data["release"]["altitude_m"] = 600.0
     del data["parachutes"][0]["riser"]
     return data

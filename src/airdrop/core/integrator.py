@@ -36,7 +36,7 @@ from .atmosphere import ATM_US76, humidity_fill, us76_fill
 from .dynamics import dcm, euler_to_quat, opening_impulse, quat_to_euler
 from .locate import N_PROBE, ROOT_LANDING, ROOT_NONE, find_root, peak_watch, peaks_in_step, track_peaks
 from .riser import n_state
-from .riser_events import line_stretch_root, on_deploy, on_line_stretch, track_loads
+from .riser_events import line_stretch_root, on_deploy, on_line_stretch, separation_frame, track_loads
 from .sequence import (
     apply_actions,
     arm,
@@ -198,11 +198,17 @@ def _fire_due_events(t, y, k1, aux, model, ev_int, deploy, release, es, etol, ev
             break
         cs_before[:, :] = cs
         qbar_ls = aux[L.A_QBAR]
+        # elastic canopies on their lines are out of the payload; a separation's mass properties hold them
+        sep_elastic = y.shape[0] > L.N_STATE and not math.isnan(par[L.event_base(e, n_chutes) + L.E_SEP_MASS])
+        if sep_elastic:
+            separation_frame(True, y, chutes, cs, cs_before, rt)
         apply_actions(e, t, par, chutes, cs, rt, deploy, release, n_chutes)
         cds, t_fill = start_fills(e, t, aux, par, chutes, cs, cs_before, n_chutes)
-        if y.shape[0] > L.N_STATE:
-            on_deploy(e, t, y, chutes, cs, cs_before)
         shift_centre_of_mass(e, y, par, chutes, rt, n_chutes)
+        if sep_elastic:
+            separation_frame(False, y, chutes, cs, cs_before, rt)
+        if y.shape[0] > L.N_STATE:
+            on_deploy(e, t, y, chutes, cs, cs_before, rt)
         impulse = opening_impulse(t, y, par, chutes, cs, cs_before, rt, model[4], model[5], model[6], model[7])
         eval_rhs(t, y, k1, aux, model)
         _event_record(evrec[e], t, y, aux, rt[L.RT_MASS], impulse)

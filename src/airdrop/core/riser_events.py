@@ -1,8 +1,11 @@
 """Events of the elastic riser inside the flight loop: deployment, line stretch, snatch and opening peaks.
 
-- Deployment (``on_deploy``): the pack leaves the attachment point with the payload's velocity there
-  plus the ejection speed backwards along the payload's axis; the canopy stays closed (``CS_T0`` = inf)
-  until line stretch.
+- Deployment (``on_deploy``): until it deploys a packed elastic canopy is part of the payload (the
+  vehicle's mass and inertia hold it, as with the rigid riser). At its deploy event the payload loses it
+  as a point mass at the attachment point (``take_out``: mass, inertia by the parallel-axis theorem,
+  centre of mass moved forward), and the pack leaves that point with the payload's velocity there plus
+  the ejection speed backwards along the payload's axis, the payload taking the recoil, so linear and
+  angular momentum are conserved exactly; the canopy stays closed (``CS_T0`` = inf) until line stretch.
 - Line stretch (``line_stretch_root``): the first time the line elongation e = |x_c - x_a| - L0 turns
   positive, located on the step's dense output (end points and N_PROBE - 1 interior points, then
   bisection to the event tolerance) and reached by a fresh step, like the state events of ``locate``.
@@ -25,26 +28,85 @@ from .atmosphere import air
 from .locate import N_PROBE
 from .riser import line_tension
 from .rotation import state_dcm
+from .sequence import move_centre_of_mass
 from .steppers import dense
 from .wind import wind_ned
 
 
 @njit(cache=True, error_model="numpy")
-def on_deploy(e, t, y, chutes, cs, cs_before):
-    """Put the packs of the elastic canopies event ``e`` deployed at their attachment points."""
-    rm = state_dcm(y)
+def take_out(c, y, chutes, rt):
+    """Take elastic canopy ``c``'s mass out of the payload: a point mass m_c at its attachment point,
+    a distance l_a behind the centre of mass on the body x axis.
+
+    The rest, m' = m - m_c, has its centre of mass dx = m_c l_a / m' ahead of the old one; about it the
+    pitch and yaw inertia lose m_c m l_a^2 / m' (parallel-axis theorem for the split into two parts), the
+    roll inertia nothing (the point is on the axis). The state moves to the new centre of mass on the
+    rigid body (``sequence.move_centre_of_mass``), so each part keeps its velocity field: momentum is
+    unchanged."""
+    m = rt[L.RT_MASS]
+    mc = chutes[c, L.C_CANOPY_MASS]
+    la = chutes[c, L.C_RISER_ATTACH]
+    m_rest = m - mc
+    d_inertia = mc * m / m_rest * la * la
+    rt[L.RT_MASS] = m_rest
+    rt[L.RT_IYY] -= d_inertia
+    rt[L.RT_IZZ] -= d_inertia
+    move_centre_of_mass(mc * la / m_rest, y, chutes, rt)
+
+
+@njit(cache=True, error_model="numpy")
+def put_back(c, y, chutes, rt):
+    """Undo ``take_out`` of elastic canopy ``c`` (geometry only: the state's reference point moves back to
+    the centre of mass of the payload with that canopy at its attachment point, on the payload's rigid-body
+    velocity field). With the attachment l_a' behind the payload's centre of mass, m = m' + m_c: the
+    reference moves by -m_c l_a' / m, the pitch and yaw inertia gain m_c m' l_a'^2 / m."""
+    m_rest = rt[L.RT_MASS]
+    mc = chutes[c, L.C_CANOPY_MASS]
+    la = chutes[c, L.C_RISER_ATTACH]
+    m = m_rest + mc
+    d_inertia = mc * m_rest / m * la * la
+    rt[L.RT_MASS] = m
+    rt[L.RT_IYY] += d_inertia
+    rt[L.RT_IZZ] += d_inertia
+    move_centre_of_mass(-mc * la / m, y, chutes, rt)
+
+
+@njit(cache=True, error_model="numpy")
+def separation_frame(before, y, chutes, cs, cs_before, rt):
+    """Around a separation that gives the remaining body's mass properties (with its canopies, as the rigid
+    model counts them; its centre-of-mass shift from the centre of mass of the body with them): before it
+    (``before``) put the elastic canopies flying on their lines back into the payload, after it take out
+    again those still flying."""
+    for c in range(chutes.shape[0]):
+        if chutes[c, L.C_RISER] != L.RISER_ELASTIC or cs_before[c, L.CS_DEPLOYED] == 0.0:
+            continue
+        if before:
+            put_back(c, y, chutes, rt)
+        elif cs[c, L.CS_DEPLOYED] != 0.0:
+            take_out(c, y, chutes, rt)
+
+
+@njit(cache=True, error_model="numpy")
+def on_deploy(e, t, y, chutes, cs, cs_before, rt):
+    """Separate the packs of the elastic canopies event ``e`` deployed from the payload at their attachment
+    points (``take_out``), ejected backwards at ``C_EJECT_SPEED`` with the payload's recoil."""
     for c in range(chutes.shape[0]):
         pc = chutes[c]
         if pc[L.C_RISER] != L.RISER_ELASTIC or cs[c, L.CS_DEPLOYED] == 0.0 or cs_before[c, L.CS_DEPLOYED] != 0.0:
             continue
+        take_out(c, y, chutes, rt)
+        rm = state_dcm(y)
         b = int(pc[L.C_RISER_STATE])
         la = pc[L.C_RISER_ATTACH]
-        vb0 = y[L.Y_U] - pc[L.C_EJECT_SPEED]
+        eject = pc[L.C_EJECT_SPEED]
+        vb0 = y[L.Y_U] - eject
         vb1 = y[L.Y_V] - la * y[L.Y_R]
         vb2 = y[L.Y_W] + la * y[L.Y_Q]
         for i in range(3):
             y[b + L.RS_N + i] = y[L.Y_NORTH + i] - la * rm[i, 0]
             y[b + L.RS_VN + i] = rm[i, 0] * vb0 + rm[i, 1] * vb1 + rm[i, 2] * vb2
+        # the ejection's reaction: an impulse m_c v_ej along the body axis through the centre of mass
+        y[L.Y_U] += pc[L.C_CANOPY_MASS] * eject / rt[L.RT_MASS]
         y[b + L.RS_WORK] = 0.0
         y[b + L.RS_DISS] = 0.0
         cs[c, L.CS_T0] = np.inf  # closed until line stretch

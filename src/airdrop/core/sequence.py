@@ -109,6 +109,14 @@ def shift_centre_of_mass(e, y, par, chutes, rt, n_chutes):
     dx = par[L.event_base(e, n_chutes) + L.E_SEP_DX]
     if math.isnan(dx) or dx == 0.0:
         return
+    move_centre_of_mass(dx, y, chutes, rt)
+
+
+@njit(cache=True, error_model="numpy")
+def move_centre_of_mass(dx, y, chutes, rt):
+    """Move the state's reference point by dr = (dx, 0, 0) body axes on the rigid body (see
+    ``shift_centre_of_mass``): position x + R dr, velocity V + Omega x dr; the canopies and the elastic
+    risers' attachment points stay where they are on the body, so their distances behind it grow by dx."""
     q0, q1, q2, q3 = y[L.Y_Q0], y[L.Y_Q1], y[L.Y_Q2], y[L.Y_Q3]
     qn2 = q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3
     # first column of the body -> NED rotation (the body x axis in NED)
@@ -117,8 +125,10 @@ def shift_centre_of_mass(e, y, par, chutes, rt, n_chutes):
     y[L.Y_DOWN] += dx * 2.0 * (q1 * q3 - q0 * q2) / qn2
     y[L.Y_V] += y[L.Y_R] * dx
     y[L.Y_W] -= y[L.Y_Q] * dx
-    for c in range(n_chutes):
+    for c in range(chutes.shape[0]):
         chutes[c, L.C_OFFSET] += dx
+        if chutes[c, L.C_RISER] == L.RISER_ELASTIC:
+            chutes[c, L.C_RISER_ATTACH] += dx
     rt[L.RT_CM_X] += dx
 
 

@@ -422,8 +422,8 @@ def _riser_elasticity(raw: dict, chutes: dict, deployed: list[str], line_stretch
     """Elastic riser on the canopies that open in the data (core/riser.py): snatch at line stretch, then the
     opening. Fits the line stiffness and damping ratio of each; the canopy mass starts from 0.05 kg per m2 of
     canopy (a solid nylon canopy with its lines) and the stiffness from a 5 % stretch under the payload's
-    weight, both start values to be replaced by the hardware's when known. The canopy's mass moves out of
-    the vehicle's (the rigid model's vehicle mass is the payload with its canopies).
+    weight, both start values to be replaced by the hardware's when known. The vehicle's mass stays: it holds
+    the packed canopies for both riser models, and the core takes each canopy out at its deploy event.
 
     With line stretch seen by an accelerometer (``line_stretch``, :func:`line_stretch_delays`) the deployment
     is fitted instead: the pack leaves with no drag of its own at the ejection speed L0 / delay (the bag strips
@@ -434,11 +434,10 @@ def _riser_elasticity(raw: dict, chutes: dict, deployed: list[str], line_stretch
     held: the damping ratio at its value, the stiffness at the spring that stops the canopy (its mass and its
     full air mass alpha11, ``air_mass_kg``) from the payload's airspeed v at the measured pull F = m a_peak:
     k = F^2 / (m_red v^2) with the two-body reduced mass m_red (the peak of a spring-mass impact,
-    F = v sqrt(k m_red); kept inside the stiffness box)."""
+    F = v sqrt(k m_red); kept inside the stiffness box), m the payload without the canopy."""
     changes, params = {}, []
     g0 = 9.80665
     m = float(raw["vehicle"]["mass_kg"])
-    moved = 0.0  # canopy mass taken out of the payload: the rigid model's vehicle mass holds the canopies
     for n in deployed:
         c = chutes[n]
         riser = c.get("riser") or {"model": "rigid"}
@@ -457,10 +456,10 @@ def _riser_elasticity(raw: dict, chutes: dict, deployed: list[str], line_stretch
                     # the spring stops the canopy with its air mass (taken up at once at line stretch) relative
                     # to the payload: the two-body reduced mass
                     mc = riser["canopy_mass_kg"] + float(seen.get("air_mass_kg") or 0.0)
-                    k_hit = (m * seen["peak_mps2"]) ** 2 / (mc * m / (mc + m) * v * v)
+                    m_p = m - riser["canopy_mass_kg"]  # the payload the canopy has left
+                    k_hit = (m_p * seen["peak_mps2"]) ** 2 / (mc * m_p / (mc + m_p) * v * v)
                     riser["stiffness_n_per_m"] = float(np.clip(k_hit, k0 / 30.0, k0 * 30.0))
             changes[f"parachutes.{n}.riser"] = riser
-            moved += riser["canopy_mass_kg"]
         if seen is None:
             k0 = float(riser.get("stiffness_n_per_m") or 1e4)
             params.append((f"parachutes.{n}.riser.stiffness_n_per_m", k0 / 30.0, k0 * 30.0, k0))
@@ -471,8 +470,6 @@ def _riser_elasticity(raw: dict, chutes: dict, deployed: list[str], line_stretch
             params.append((f"parachutes.{n}.riser.ejection_speed_mps", v0 / 4.0, v0 * 4.0, v0))
     if not params:
         return None
-    if 0.0 < moved < 0.5 * m:
-        changes["vehicle.mass_kg"] = m - moved  # the same system: payload plus its canopies
     label = ("elastic riser: snatch at line stretch, stiffness and damping" if not line_stretch else
              "elastic riser: deployment to line stretch, then the snatch")
     return Candidate("riser_elasticity", label, _setter(changes), params)

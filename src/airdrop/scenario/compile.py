@@ -228,6 +228,7 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
         p[b + L.C_VOLUME] = np.nan
         if am.enclosed_volume_m3 is not None:
             put(pre + "apparent_mass.enclosed_volume_m3", b + L.C_VOLUME, am.enclosed_volume_m3)
+    _check_packs(veh, s.parachutes)
 
     ev_int = np.full((ne, L.N_EI), -1, dtype=np.int64)
     deploy = np.zeros((ne, nc), dtype=np.int8)
@@ -417,6 +418,26 @@ def never_stretched(comp: Compiled, j: int, rec: np.ndarray) -> list[str]:
     return [f"parachute {n} (elastic riser) deployed by {comp.scenario.sequence[j].name} never reached line stretch: "
             "it never opened (check riser.length_m, ejection_speed_mps / deployment_time_s, pack_drag_area_m2)"
             for n in comp.scenario.sequence[j].deploy if n in chutes and chutes[n].riser.model == "elastic"]
+
+
+def _check_packs(veh, parachutes) -> None:
+    """The vehicle's mass and inertia hold its packed elastic canopies (core/riser_events.take_out): what is
+    left when all of them fly on their lines (point masses m_i at x_i = -l_a,i on the body axis) must be a
+    body: mass M' = M - sum m_i > 0, pitch and yaw inertia about its own centre of mass x' = -sum m_i x_i / M',
+    I - sum m_i x_i^2 - M' x'^2 > 0 (parallel-axis theorem; the same whatever the order they leave in)."""
+    elastic = [c.riser for c in parachutes if c.riser.model == "elastic"]
+    if not elastic:
+        return
+    m_rest = veh.mass_kg - sum(r.canopy_mass_kg for r in elastic)
+    if not m_rest > 0.0:
+        raise InputError(f"vehicle.mass_kg: {veh.mass_kg} kg does not hold the elastic canopies' masses "
+                         "(riser.canopy_mass_kg): the vehicle's mass is the payload with its packed canopies")
+    x_rest = sum(r.canopy_mass_kg * r.attach_offset_m for r in elastic) / m_rest
+    d_inertia = sum(r.canopy_mass_kg * r.attach_offset_m ** 2 for r in elastic) + m_rest * x_rest ** 2
+    if min(veh.inertia_kgm2[1], veh.inertia_kgm2[2]) <= d_inertia:
+        raise InputError(f"vehicle.inertia_kgm2: pitch and yaw inertia {veh.inertia_kgm2[1]}, {veh.inertia_kgm2[2]} "
+                         f"kg m2 do not hold the elastic canopies packed at their attachment points ({d_inertia:.4g} "
+                         "kg m2, riser.attach_offset_m): the vehicle's inertia is the payload's with its packed canopies")
 
 
 def _compile_riser(c, b: int, p: np.ndarray, put, pre: str, n_state: int) -> int:
