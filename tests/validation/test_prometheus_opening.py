@@ -108,8 +108,8 @@ def test_descent_rates_kept(opening, tmp_path):
     scen.write_text(yaml.safe_dump(full, sort_keys=False))
     _, df_r, _, _ = V.fly(scen, [])
     full["parachutes"][1]["riser"] = riser
-    full["vehicle"]["mass_kg"] = ext["vehicle"]["mass_kg"]  # the canopy's mass moved out of the payload
-    assert ext["vehicle"]["mass_kg"] + riser["canopy_mass_kg"] == pytest.approx(opening["full"]["vehicle"]["mass_kg"])
+    # one vehicle for both riser models: its mass holds the packed main, the core takes it out at the event
+    assert ext["vehicle"]["mass_kg"] == opening["full"]["vehicle"]["mass_kg"]
     scen.write_text(yaml.safe_dump(full, sort_keys=False))
     _, df_e, summ, _ = V.fly(scen, [])
     ev = next(e for e in summ["events"] if e["name"] == "main_deploy")
@@ -120,9 +120,11 @@ def test_descent_rates_kept(opening, tmp_path):
         meas = V.band_rate(m.time_s, m.altitude_m, lo, hi)
         rigid, elastic = V.band_rate(df_r.time_s, df_r.altitude_m, lo, hi), V.band_rate(df_e.time_s, df_e.altitude_m, lo, hi)
         assert math.isfinite(meas)
-        # the bands stay clear of the opening (120 m below the trigger): the riser changes nothing there but
-        # the mass: the elastic main's 0.13 kg leaves the payload's 16.9 kg, and a packed elastic canopy is
-        # not carried by the payload (a known gap), so the drogue falls with 0.8 % less mass: v ~ sqrt(m), 0.4 %
-        assert elastic == pytest.approx(rigid, rel=0.005), key
+        # the bands stay clear of the opening (120 m below the trigger): the riser changes nothing there. Under
+        # the drogue the packed main rides in the payload: one flight integrated twice (the elastic state's
+        # extra block changes the step sizes); under the main the system is the same 16.9 kg, the canopy's
+        # 0.13 kg hanging on its lines
+        tol = 1e-4 if key != "main" else 5e-4
+        assert elastic == pytest.approx(rigid, rel=tol), key
         # and the team-value flight keeps the table's agreement (test_validation_rockets: 15 %)
         assert abs(V.pct(elastic, meas)) < 15.0, key
