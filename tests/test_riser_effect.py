@@ -73,9 +73,9 @@ def test_line_stretch_read_off_an_accelerometer_spike():
     riser.apply(data)
     r = data["parachutes"][0]["riser"]
     mc = 0.05 * 25.0 + 10.0  # canopy (0.05 kg/m2 of 25 m2) plus its air mass
-    m_p = 100.0 - 1.25  # the payload the canopy has left (the core takes it out at the deploy event)
-    m_red = mc * m_p / (mc + m_p)
-    k = (m_p * rec["peak_mps2"]) ** 2 / (m_red * 40.0 ** 2)
+    m = 100.0  # the vehicle's mass (the 1.25 kg canopy is taken out by the core at the event)
+    m_red = mc * m / (mc + m)
+    k = (m * rec["peak_mps2"]) ** 2 / (m_red * 40.0 ** 2)
     assert r["pack_drag_area_m2"] == 0.0 and r["stiffness_n_per_m"] == pytest.approx(k, rel=1e-12)
     assert data["vehicle"]["mass_kg"] == 100.0  # the vehicle's mass holds the packed canopy: unchanged
     assert compile_scenario(validate_data(data)).p.size > 0

@@ -434,7 +434,8 @@ def _riser_elasticity(raw: dict, chutes: dict, deployed: list[str], line_stretch
     held: the damping ratio at its value, the stiffness at the spring that stops the canopy (its mass and its
     full air mass alpha11, ``air_mass_kg``) from the payload's airspeed v at the measured pull F = m a_peak:
     k = F^2 / (m_red v^2) with the two-body reduced mass m_red (the peak of a spring-mass impact,
-    F = v sqrt(k m_red); kept inside the stiffness box), m the payload without the canopy."""
+    F = v sqrt(k m_red); kept inside the stiffness box), m the vehicle's mass (the payload leaves the
+    canopy's few per mille of it at the event: within what this estimate knows)."""
     changes, params = {}, []
     g0 = 9.80665
     m = float(raw["vehicle"]["mass_kg"])
@@ -456,8 +457,7 @@ def _riser_elasticity(raw: dict, chutes: dict, deployed: list[str], line_stretch
                     # the spring stops the canopy with its air mass (taken up at once at line stretch) relative
                     # to the payload: the two-body reduced mass
                     mc = riser["canopy_mass_kg"] + float(seen.get("air_mass_kg") or 0.0)
-                    m_p = m - riser["canopy_mass_kg"]  # the payload the canopy has left
-                    k_hit = (m_p * seen["peak_mps2"]) ** 2 / (mc * m_p / (mc + m_p) * v * v)
+                    k_hit = (m * seen["peak_mps2"]) ** 2 / (mc * m / (mc + m) * v * v)
                     riser["stiffness_n_per_m"] = float(np.clip(k_hit, k0 / 30.0, k0 * 30.0))
             changes[f"parachutes.{n}.riser"] = riser
         if seen is None:
