@@ -317,3 +317,25 @@ def test_report_says_why_an_explanation_with_better_evidence_lost():
     assert lines[2].startswith("- a:") and lines[2].endswith("chosen.")
     assert "30 % above the best" in lines[3] and "held-out error decides" in lines[3] and "148 : 1 for it" in lines[3]
     assert "7.39 : 1 for the chosen one" in lines[4]
+
+
+def test_simulation_count_is_distinct_flights_whatever_the_threads():
+    """`simulations` counts distinct flights: a row two threads both miss, or one flown again after the cache
+    dropped it, counts once (the count was thread-timing dependent)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from airdrop.diagnose.diagnosis import Fitter
+
+    d = pd.DataFrame(truth_flight(noise=NOISE, seed=1))
+    raw = scenario_dict(validate_data(scenario()))
+    times = d["time_s"].to_numpy(float)[:60]
+    fit = Fitter(raw, None, times, d[["altitude_m"]].to_numpy(float)[:60], ["altitude_m"], np.array([2.0]))
+    comp = fit.compile(raw)
+    P = np.tile(comp.p, (3, 1))
+    P[:, comp.index["parachutes.main.cd"]] *= [1.0, 1.1, 1.2]
+    with ThreadPoolExecutor(4) as pool:
+        sims = list(pool.map(lambda _: fit._fly(comp, P), range(4)))
+    fit._flights.clear()  # as the cache's eviction does
+    again = fit._fly(comp, P[1:2])
+    assert fit.evaluations == 3
+    assert all(np.array_equal(s, sims[0], equal_nan=True) for s in sims) and np.array_equal(again[0], sims[0][1], equal_nan=True)

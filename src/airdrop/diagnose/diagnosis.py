@@ -121,7 +121,8 @@ class Fitter:
         self.train_rows = block % 2 == 0
         self.raw = raw
         self.ground = float(raw["environment"].get("ground_altitude_m", 0.0))
-        self.evaluations = 0
+        self.evaluations = 0  # distinct flights (scenario, parameter row) the diagnosis needed
+        self._counted: set = set()  # their keys: a count that thread timing and cache eviction leave alone
         self.penalty = 1e3
         self.pool = None  # a thread pool (concurrent.futures) for the rows of a batch, or None
         self._compiled: dict = {}
@@ -144,9 +145,21 @@ class Fitter:
     def remember(self, comp, p: np.ndarray, sim: np.ndarray) -> None:
         """Keep ``sim`` (n_t, n_channels), flown elsewhere, as the sampled channels of the row ``p`` of
         ``comp`` (a compiled scenario of :meth:`compile`): :meth:`simulate` then does not fly it again."""
+        row = (self._keys[id(comp)], p.tobytes())
         with self._lock:
-            self.evaluations += 1
-            self._flights[(self._keys[id(comp)], p.tobytes())] = sim.copy()
+            self._count([row])
+            self._flights[row] = sim.copy()
+
+    def _count(self, rows: list) -> None:
+        """Count the distinct flights among ``rows`` (under the lock): two threads that both miss the cache
+        for one row, or a row flown again after the cache dropped it, count once, so ``simulations`` in
+        ``diagnosis.json`` does not depend on thread timing."""
+        for r in rows:
+            if r[0] is None:
+                self.evaluations += 1
+            elif r not in self._counted:
+                self._counted.add(r)
+                self.evaluations += 1
 
     def _fly(self, comp, P: np.ndarray) -> np.ndarray:
         """Sampled channels of the rows of ``P``; a row flown before (same scenario, same values) is not
@@ -164,7 +177,7 @@ class Fitter:
             else:
                 sims = fly_sampled(comp, Pt, self.times, self.channels)
             with self._lock:
-                self.evaluations += len(todo)
+                self._count([rows[i] for i in todo])
                 for i, sim in zip(todo, sims):
                     out[i] = sim
                     if key is not None:  # a copy: a view would keep the whole batch alive
