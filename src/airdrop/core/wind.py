@@ -91,26 +91,32 @@ def mean_wind(model, par, tab, z):
             wn = u * dn
             we = u * de
     elif model == W_PROFILE:
-        n = int(par[L.G_WIND_NODES])
-        a0 = L.G_WIND_NODE_ALT
-        if z <= par[a0] or n == 1:
-            we = par[L.G_WIND_NODE_EAST]
-            wn = par[L.G_WIND_NODE_NORTH]
-        elif z >= par[a0 + n - 1]:
-            we = par[L.G_WIND_NODE_EAST + n - 1]
-            wn = par[L.G_WIND_NODE_NORTH + n - 1]
-        else:
-            k = 0
-            while par[a0 + k + 1] < z:
-                k += 1
-            w = (z - par[a0 + k]) / (par[a0 + k + 1] - par[a0 + k])
-            we = par[L.G_WIND_NODE_EAST + k] + w * (par[L.G_WIND_NODE_EAST + k + 1] - par[L.G_WIND_NODE_EAST + k])
-            wn = par[L.G_WIND_NODE_NORTH + k] + w * (par[L.G_WIND_NODE_NORTH + k + 1] - par[L.G_WIND_NODE_NORTH + k])
+        k, w = node_piece(par, L.G_WIND_NODE_ALT, int(par[L.G_WIND_NODES]), z)
+        we = par[L.G_WIND_NODE_EAST + k]
+        wn = par[L.G_WIND_NODE_NORTH + k]
+        if w > 0.0:
+            we += w * (par[L.G_WIND_NODE_EAST + k + 1] - we)
+            wn += w * (par[L.G_WIND_NODE_NORTH + k + 1] - wn)
     shear = par[L.G_WIND_SHEAR]
     if shear != 0.0 and agl > 0.0:
         wn += shear * agl / 1000.0 * dn
         we += shear * agl / 1000.0 * de
     return wn, we
+
+
+@njit(cache=True, error_model="numpy")
+def node_piece(par, a0, n, z):
+    """Where altitude ``z`` lies among the ``n`` increasing node altitudes ``par[a0:a0 + n]``: the index
+    ``k`` of the linear piece [k, k + 1] and the fraction ``w`` in (0, 1] along it; ``(0, 0.0)`` at or
+    below the first node (or with one node), ``(n - 1, 0.0)`` at or above the last (the end values hold)."""
+    if n == 1 or z <= par[a0]:
+        return 0, 0.0
+    if z >= par[a0 + n - 1]:
+        return n - 1, 0.0
+    k = 0
+    while par[a0 + k + 1] < z:
+        k += 1
+    return k, (z - par[a0 + k]) / (par[a0 + k + 1] - par[a0 + k])
 
 
 @njit(cache=True, error_model="numpy")
@@ -122,13 +128,9 @@ def vertical_wind(par, z):
         return 0.0, 0.0
     a0 = L.G_VUP_NODE_ALT
     v0 = L.G_VUP_NODE_MPS
-    if n == 1 or z <= par[a0]:
-        return par[v0], 0.0
-    if z >= par[a0 + n - 1]:
-        return par[v0 + n - 1], 0.0
-    k = 0
-    while par[a0 + k + 1] < z:
-        k += 1
+    k, w = node_piece(par, a0, n, z)
+    if w == 0.0:
+        return par[v0 + k], 0.0
     slope = (par[v0 + k + 1] - par[v0 + k]) / (par[a0 + k + 1] - par[a0 + k])
     return par[v0 + k] + slope * (z - par[a0 + k]), slope
 
