@@ -156,3 +156,15 @@ def test_a_vehicle_that_cannot_hold_its_packed_canopies_is_refused():
     thin["vehicle"]["inertia_kgm2"] = [10.0, 4.0, 20.0]  # the pack alone is 2 kg x (1.5 m)^2 = 4.5 kg m2 about C
     with pytest.raises(InputError, match="vehicle.inertia_kgm2"):
         compile_scenario(validate_data(thin))
+
+
+def test_a_drawn_payload_lighter_than_its_packed_canopy_fails_the_flight():
+    """The compile-time check sees nominal values only: a dispersed (or fitted) mass below the packed canopy's
+    leaves no payload at the deploy event, and the flight must fail with that reason, not land."""
+    comp = compile_scenario(validate_data(scenario()))
+    p = comp.p.copy()
+    p[L.G_MASS] = 0.5 * M_C
+    f = run_one(comp, p, trajectory=False)
+    assert f.status == L.STATUS_BAD_MASS and not f.ok and "mass" in f.reason
+    p[L.G_MASS] = M  # the same vector with a sound mass lands
+    assert run_one(comp, p, trajectory=False).ok

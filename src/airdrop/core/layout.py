@@ -347,6 +347,7 @@ STATUS_NAN = 2
 STATUS_RUNAWAY = 3
 STATUS_STEP_UNDERFLOW = 4
 STATUS_TIME_LIMIT = 5
+STATUS_BAD_MASS = 6
 STATUS_TEXT = {
     STATUS_LANDED: "landed",
     STATUS_STEP_CAP: "step cap reached before landing (solver.max_steps)",
@@ -354,6 +355,8 @@ STATUS_TEXT = {
     STATUS_RUNAWAY: "runaway state (angular rate or speed beyond solver limits)",
     STATUS_STEP_UNDERFLOW: "step size underflow (the equations are too stiff or discontinuous here)",
     STATUS_TIME_LIMIT: "did not land before solver.max_time_s",
+    STATUS_BAD_MASS: "the payload's mass or inertia went to zero or below (lighter than the elastic canopies it "
+                     "carried packed, or than what a separation or jettison took away)",
 }
 
 # --- trajectory record columns ------------------------------------------------------------------
