@@ -1,8 +1,10 @@
 """Identification core (GA, refinement, weights, uncertainty) against independent analytic truth."""
 
+import zlib
+
 import numpy as np
 import pytest
-from scipy import signal
+from scipy import optimize, signal
 
 from airdrop.errors import InputError
 from airdrop.identify.optimisers import (
@@ -128,6 +130,40 @@ def test_refine_batch_jacobian_matches_analytic():
     assert np.allclose(fit.jac, model_jac(fit.x) / w[:, None], rtol=1e-3, atol=1e-3 * np.abs(fit.jac).max())
     scalar = refine(lambda x: batch(x[None])[0], TRUTH * 1.1, WRONG_LO, WRONG_HI)
     assert np.allclose(scalar.x, fit.x, rtol=1e-5)
+
+
+def test_refine_stops_when_the_cost_no_longer_falls_above_the_simulator_noise():
+    """A simulator's residuals carry rounding noise (here 3e-5 of a residual, drawn from the
+    parameter values as a solver's error is). ``rel_cost_tol`` stops at the first step that gains
+    less than that share of the cost, where scipy's own tests walk the trust region down in the
+    noise. Over six noise draws the optimum is checked against scipy with the exact Jacobian on the
+    noise-free model."""
+    rng = np.random.default_rng(3)
+    data = model(TRUTH)[0] + noise(rng)
+    w = np.r_[np.full(N, SIGMA[0]), np.full(N, SIGMA[1])]
+
+    def clean(x):
+        return (model(x)[0] - data) / w
+
+    exact = optimize.least_squares(clean, TRUTH * 1.1, jac=lambda x: model_jac(x) / w[:, None],
+                                   bounds=(WRONG_LO, WRONG_HI), xtol=1e-12, ftol=1e-12)
+    tol = 0.01 / (2 * N)
+    nfev = np.zeros(2)
+    for draw in range(6):
+        def noisy(X, draw=draw):
+            return np.array([clean(x) * (1.0 + 3e-5 * np.random.default_rng([draw, zlib.crc32(x.tobytes())])
+                                         .standard_normal(2 * N)) for x in np.atleast_2d(X)])
+
+        fits = [refine(None, TRUTH * 1.1, WRONG_LO, WRONG_HI, residual_batch=noisy, diff_step=1e-3,
+                       rel_cost_tol=t) for t in (None, tol)]
+        nfev += [f.nfev for f in fits]
+        for f in fits:
+            assert f.success and 0.5 * np.sum(clean(f.x) ** 2) <= exact.cost * (1.0 + tol)
+            assert np.allclose(f.x, exact.x, rtol=2e-3)
+            # the Jacobian returned is the one at the answer (against the analytic derivative)
+            assert np.allclose(f.jac, model_jac(f.x) / w[:, None], rtol=1e-2, atol=2e-3 * np.abs(f.jac).max())
+            assert np.allclose(f.residuals, noisy(f.x[None])[0])
+    assert nfev[1] < 0.85 * nfev[0]
 
 
 def test_channel_weights_estimators():

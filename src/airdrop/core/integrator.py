@@ -49,7 +49,7 @@ from .sequence import (
     shift_centre_of_mass,
     start_fills,
 )
-from .stepcontrol import COOLDOWN_START, next_step_size, update_stiffness
+from .stepcontrol import COOLDOWN_START, ERR_OLD_MIN, next_step_size, update_stiffness
 from .steppers import NY, dense, eval_rhs, trial_step
 
 TINY_STEP = 1e-12  # relative step (to 1 + t) below which the integration has underflowed, s
@@ -353,6 +353,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     h_max = opts[L.O_H_MAX]
     etol = opts[L.O_EVENT_TOL]
     event_rows = opts[L.O_EVENT_ROWS] != 0.0
+    peaks = opts[L.O_PEAKS] != 0.0
     method = int(opts[L.O_METHOD])
     n_ev = ev_int.shape[0]
     c0 = L.chute_base(0)
@@ -411,6 +412,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     sw = np.zeros(L.N_SW)
     sw[L.SW_STIFF] = 1.0 if method == 2 else 0.0
     sw[L.SW_BACKOFF] = COOLDOWN_START
+    sw[L.SW_ERR_OLD] = ERR_OLD_MIN
     g_land_prev = -y[L.Y_DOWN] - ground
 
     while True:
@@ -453,7 +455,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
         n_rhs += n
         if not (err <= 1.0):
             rejected += 1
-            h = next_step_size(hh, err, stiff, False)
+            h = next_step_size(hh, err, stiff, False, sw)
             if h < TINY_STEP * (1.0 + t):
                 status = L.STATUS_STEP_UNDERFLOW if not math.isnan(err) else L.STATUS_NAN
                 break
@@ -488,11 +490,12 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
                                               n_rec, stage, yi, dy_scratch, aux_scratch, model)
             n_rhs += n
         # extremes: the searches are called only where they look (most steps offer just their end)
-        track_peaks(summary, t + hh, aux_new)
-        watch_q, watch_f = peak_watch(summary, aux, aux_new)
-        if watch_q or watch_f:
-            n_rhs += peaks_in_step(t, hh, stiff, y, k1, ks, k7, ynew, aux, aux_new, yi, dy_scratch, aux_scratch,
-                                   model, summary)
+        if peaks:
+            track_peaks(summary, t + hh, aux_new)
+            watch_q, watch_f = peak_watch(summary, aux, aux_new)
+            if watch_q or watch_f:
+                n_rhs += peaks_in_step(t, hh, stiff, y, k1, ks, k7, ynew, aux, aux_new, yi, dy_scratch, aux_scratch,
+                                       model, summary)
         if _in_opening_window(evrec, stage, t):
             n_rhs += _stage_peak(evrec, stage, t, hh, stiff, y, k1, ks, k7, ynew, aux, aux_new, yi, dy_scratch,
                                  aux_scratch, model, stage_scratch)
@@ -506,7 +509,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
         status = _health(y, opts)
         if status >= 0:
             break
-        h = next_step_size(hh, err, stiff, True)
+        h = next_step_size(hh, err, stiff, True, sw)
         if stiff:
             stiff_steps += 1
         if method == 0:
@@ -549,6 +552,11 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     summary[L.S_LAST_ALT] = -y[L.Y_DOWN]
     summary[L.S_STATE:L.S_STATE + L.N_STATE] = y[:L.N_STATE]
     summary[L.S_STIFF_STEPS] = stiff_steps
+    if not peaks:
+        summary[L.S_MAX_QBAR] = np.nan
+        summary[L.S_T_MAX_QBAR] = np.nan
+        summary[L.S_PEAK_FORCE] = np.nan
+        summary[L.S_T_PEAK_FORCE] = np.nan
     n_rep = min((ny - L.N_STATE) // L.N_RISER_STATE, L.N_RISER_REPORT)
     summary[L.S_RISER_STATE:L.S_RISER_STATE + n_rep * L.N_RISER_STATE] = y[L.N_STATE:L.N_STATE + n_rep * L.N_RISER_STATE]
     return n_rec

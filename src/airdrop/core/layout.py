@@ -391,7 +391,10 @@ O_MAX_SPEED = 7  # m/s
 O_EVENT_TOL = 8  # s
 O_EVENT_ROWS = 9  # 1: also write trajectory rows at events and landing; 0: only at t_out
 O_METHOD = 10  # 0 auto (explicit, stiff detection switches to Rosenbrock), 1 explicit, 2 Rosenbrock
-N_OPTS = 11
+O_PEAKS = 11  # 1: search the steps for the flight's peak qbar and canopy pull; 0: not (those summary
+# entries are NaN; a fit to sampled channels needs neither, and a steady descent, where both stay near
+# their peak, would search every step)
+N_OPTS = 12
 
 # --- stiffness switch state ``sw`` (integrator.update_stiffness), kernel-owned ------------------
 SW_STIFF = 0  # 1 while the Rosenbrock method is in use
@@ -401,4 +404,6 @@ SW_COOLDOWN = 3  # explicit steps left before the stiffness test may switch agai
 SW_BACKOFF = 4  # length of the next cooldown, steps
 SW_H_EXPLICIT = 5  # explicit step size when the switch happened, s
 SW_SEG_N = 6  # Rosenbrock steps since the last pay-off check
-N_SW = 7
+SW_ERR_OLD = 7  # error norm of the last accepted explicit step (PI step control; starts at ERR_OLD_MIN)
+SW_REJECTED = 8  # 1 when the last trial step was rejected
+N_SW = 9

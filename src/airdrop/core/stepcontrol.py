@@ -22,6 +22,11 @@ NAN_FACTOR = 0.25  # step ratio after a trial step that produced NaN
 ERR_EXPONENT_DP5 = -0.2  # -1 / (q + 1), q = 4 the order of the embedded error estimate
 ERR_EXPONENT_ROS2 = -0.5  # ROS2's first-order embedded estimate
 TINY_ERROR = 1e-10  # below this error norm the step grows by MAX_FACTOR
+# PI control of the explicit steps (Gustafsson, ACM TOMS 17, 1991; Hairer & Wanner II, sec. IV.2, and
+# Hairer's dopri5.f, whose beta this is): the ratio SAFETY err^-(1/5 - 0.75 beta) err_old^beta damps
+# the accept/reject cycle of a step at its stability limit (a stiff descent under a canopy)
+PI_BETA = 0.04
+ERR_OLD_MIN = 1e-4  # floor of the previous error in the PI ratio (dopri5.f)
 # stiffness switch (Hairer & Wanner II, sec. IV.2, the DOPRI5 test)
 STIFF_H_LAMBDA = 3.25  # h |lambda| above which an explicit step looks stability-bound
 STIFF_STEPS = 15  # stiff-looking steps in a row before the switch
@@ -33,17 +38,28 @@ COOLDOWN_START = 50  # explicit steps after a switch back before the test may sw
 
 
 @no_alloc
-def next_step_size(hh, err, stiff, accepted):
+def next_step_size(hh, err, stiff, accepted, sw):
     """Step-size control: SAFETY * err^(-1/(q+1)) clipped to [MIN_FACTOR, MAX_FACTOR] (no growth after a
-    rejection; NAN_FACTOR after a NaN trial)."""
+    rejection; NAN_FACTOR after a NaN trial); an accepted explicit step uses the PI ratio (PI_BETA) with the
+    last accepted error kept in ``sw[SW_ERR_OLD]``, and does not grow right after a rejection."""
     expo = ERR_EXPONENT_ROS2 if stiff else ERR_EXPONENT_DP5
     if not accepted:
+        sw[L.SW_REJECTED] = 1.0
         if math.isnan(err):
             return NAN_FACTOR * hh
         return hh * max(MIN_FACTOR, SAFETY * err ** expo)
-    if err < TINY_ERROR:
-        return MAX_FACTOR * hh
-    return hh * min(MAX_FACTOR, max(MIN_FACTOR, SAFETY * err ** expo))
+    after_reject = sw[L.SW_REJECTED] != 0.0
+    sw[L.SW_REJECTED] = 0.0
+    if stiff:
+        fac = MAX_FACTOR if err < TINY_ERROR else SAFETY * err ** expo
+    else:
+        e = max(err, TINY_ERROR)
+        fac = SAFETY * e ** (expo + 0.75 * PI_BETA) * sw[L.SW_ERR_OLD] ** PI_BETA
+        sw[L.SW_ERR_OLD] = max(err, ERR_OLD_MIN)
+    fac = min(MAX_FACTOR, max(MIN_FACTOR, fac))
+    if after_reject:
+        fac = min(fac, 1.0)
+    return hh * fac
 
 
 @no_alloc

@@ -28,6 +28,10 @@ BAYES_MIN = 10.0  # -2 ln B below -10: "very strong" evidence (Kass & Raftery 19
 HOLDOUT_MIN_GAIN = 0.05
 NOISE_FLOOR = 1.1
 AMBIGUOUS = 0.02
+# a fit ends at the first step that lowers -2 ln L by less than this: with the scale profiled, a
+# relative change d of the residual sum of squares over m residuals moves -2 ln L by about m d, and
+# the criteria compare -2 ln B against 10 (BAYES_MIN); the flights' rounding noise is ~1e-7 of it
+FIT_DEVIANCE_STEP = 0.01
 PER_FLIGHT = ("wind", "vertical_air", "atmosphere", "humidity", "height_reference", "sensor_lag", "sensor_bias")
 
 
@@ -153,8 +157,9 @@ class Joint:
         # start just inside the box: the trust-region reflective method scales a variable by its
         # distance to an active bound, so a start exactly on one (a lag of 0) would never move
         inset = 1e-3 * (hi - lo)
+        m = self.labels(rows).size  # residuals in the fit
         res = refine(None, np.clip(x0, lo + inset, hi - inset), lo, hi, residual_batch=batch, max_nfev=max_nfev,
-                     diff_step=1e-3)
+                     diff_step=1e-3, rel_cost_tol=FIT_DEVIANCE_STEP / max(m, 1))
         return res.x, float(np.sum(res.residuals ** 2)), res.jac, res.residuals
 
     def train_rows(self):

@@ -18,6 +18,7 @@ import numpy as np
 from scipy import optimize, signal, stats
 
 from ..errors import InputError
+from .jacobian import BatchJacobian, Converged
 
 MAD_TO_SIGMA = 1.482602218505602  # 1 / Phi^-1(3/4): MAD -> sigma for Gaussian data
 BatchFn = Callable[[np.ndarray], np.ndarray]
@@ -160,7 +161,8 @@ class RefineResult:
 
 
 def refine(residual_fn: Callable[[np.ndarray], np.ndarray] | None, x0, lower, upper, *,
-           residual_batch: BatchFn | None = None, max_nfev: int = 200, diff_step: float = 1e-6) -> RefineResult:
+           residual_batch: BatchFn | None = None, max_nfev: int = 200, diff_step: float = 1e-6,
+           rel_cost_tol: float | None = None) -> RefineResult:
     """Bounded nonlinear least squares (``scipy.optimize.least_squares``, method ``trf``).
 
     Parameters
@@ -178,6 +180,10 @@ def refine(residual_fn: Callable[[np.ndarray], np.ndarray] | None, x0, lower, up
     diff_step : float
         Relative step, ``h_i = diff_step * max(|x_i|, 1e-3 (upper_i - lower_i))`` (at most half the
         range); for an ODE model use about ``sqrt(solver rtol)``.
+    rel_cost_tol : float, optional
+        With ``residual_batch``: stop at the first accepted step that lowered the cost by less than
+        ``rel_cost_tol`` times the cost, without scipy's trust-region ratio test
+        (:mod:`airdrop.identify.jacobian`). Default: scipy's tests only.
 
     Returns
     -------
@@ -187,23 +193,24 @@ def refine(residual_fn: Callable[[np.ndarray], np.ndarray] | None, x0, lower, up
     if residual_fn is None and residual_batch is None:
         raise ValueError("refine needs residual_fn or residual_batch")
     count = [0]
-
-    def fun(x):
-        count[0] += 1
-        return np.ravel(residual_fn(x)) if residual_fn is not None else np.asarray(residual_batch(x[None, :]))[0]
-
-    jac: Callable | str = "2-point"
-    if residual_batch is not None:
-        def jac(x):
-            h = np.minimum(diff_step * np.maximum(np.abs(x), 1e-3 * (hi - lo)), 0.5 * (hi - lo))
-            h = np.where(x + h > hi, -h, h)
-            batch = np.asarray(residual_batch(np.vstack([x, x + np.diag(h)])), dtype=float)
-            count[0] += x.size + 1
-            return (batch[1:] - batch[0]).T / h
-
     x0 = np.clip(np.asarray(x0, dtype=float), lo, hi)
-    res = optimize.least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale="jac",
-                                 max_nfev=max_nfev, diff_step=diff_step)
+    if residual_batch is None:
+        def fun(x):
+            count[0] += 1
+            return np.ravel(residual_fn(x))
+
+        res = optimize.least_squares(fun, x0, jac="2-point", bounds=(lo, hi), method="trf", x_scale="jac",
+                                     max_nfev=max_nfev, diff_step=diff_step)
+        return RefineResult(x=res.x, residuals=res.fun, jac=np.atleast_2d(res.jac), cost=float(res.cost),
+                            nfev=count[0], success=bool(res.success), message=str(res.message))
+    bj = BatchJacobian(residual_batch, lo, hi, diff_step, count, rel_cost_tol)
+    try:
+        res = optimize.least_squares(bj.residuals, x0, jac=bj.jac, bounds=(lo, hi), method="trf", x_scale="jac",
+                                     max_nfev=max_nfev, diff_step=diff_step)
+    except Converged as c:
+        return RefineResult(x=c.x, residuals=c.f, jac=np.atleast_2d(c.J), cost=0.5 * float(np.sum(c.f ** 2)),
+                            nfev=count[0], success=True,
+                            message=f"the last step lowered the cost by less than {rel_cost_tol:.3g} of it")
     return RefineResult(x=res.x, residuals=res.fun, jac=np.atleast_2d(res.jac), cost=float(res.cost),
                         nfev=count[0], success=bool(res.success), message=str(res.message))
 

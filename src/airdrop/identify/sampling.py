@@ -43,7 +43,8 @@ def fly_sampled(comp: Compiled, P: np.ndarray, times: np.ndarray, channels, cont
     ndarray, (n, n_t, n_channels)
         NaN for flights that failed (diverged, step cap), and after landing unless ``continued``.
     """
-    return sampled(run_batch(comp, P, t_out=times, event_rows=False), times, channels, continued)
+    # the flight's peak qbar and pull are not needed here (a steady descent would search every step for them)
+    return sampled(run_batch(comp, P, t_out=times, event_rows=False, peaks=False), times, channels, continued)
 
 
 def sampled(flights: tuple, times: np.ndarray, channels, continued: bool = True) -> np.ndarray:

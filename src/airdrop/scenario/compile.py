@@ -287,6 +287,7 @@ def compile_scenario(s: Scenario, base_dir: Path | None = None) -> Compiled:
     opts[L.O_MAX_SPEED] = sv.max_speed_mps
     opts[L.O_EVENT_TOL] = sv.event_tol_s
     opts[L.O_EVENT_ROWS] = 1.0
+    opts[L.O_PEAKS] = 1.0
     opts[L.O_METHOD] = {"auto": 0, "explicit": 1, "rosenbrock": 2}[sv.method]
     mach_axis, alpha_axis, aero_coef = aero_tables(s, base)
     comp = Compiled(s, p, idx, names, enames, ev_int, deploy, release, atmosphere_state(s, base), WIND_CODES[w.model],
@@ -359,12 +360,13 @@ def run_one(comp: Compiled, p: np.ndarray | None = None, trajectory: bool = True
 
 
 def run_batch(comp: Compiled, P: np.ndarray, gtabs: np.ndarray | None = None, t_out: np.ndarray | None = None,
-              event_rows: bool = False):
+              event_rows: bool = False, peaks: bool = True):
     """Fly every row of ``P`` in one compiled call.
 
     With ``t_out`` the trajectories hold one row per output time reached before landing (rows
     beyond the landing are not written; ``rows`` says how many), plus event and landing rows when
-    ``event_rows``.
+    ``event_rows``. Without ``peaks`` the steps are not searched for the flight's peak qbar and
+    canopy pull (those summary entries are NaN; each stage's peak pull is still found).
 
     Returns
     -------
@@ -383,6 +385,7 @@ def run_batch(comp: Compiled, P: np.ndarray, gtabs: np.ndarray | None = None, t_
     nrows = np.zeros(ns, dtype=np.int64)
     opts = comp.opts.copy()
     opts[L.O_EVENT_ROWS] = 1.0 if event_rows else 0.0
+    opts[L.O_PEAKS] = 1.0 if peaks else 0.0
     fly_batch(P, comp.n_chutes, comp.ev_int, comp.deploy, comp.release, comp.atm, comp.wmodel, comp.wtab,
               np.ascontiguousarray(gtabs), comp.mach_axis, comp.alpha_axis, comp.aero_coef, opts, t_out, nrows, evrecs, summ, trajs)
     return summ, evrecs, trajs, nrows
