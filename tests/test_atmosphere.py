@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from airdrop.core.atmosphere import R_EARTH, air, table_state, us76_state
+from airdrop.core.atmosphere import R_EARTH, air, air_gradient, humidity_fill, table_state, us76_state
 
 
 def geometric(h_geopotential_m):
@@ -150,3 +150,28 @@ def test_humidity_in_scenarios_table_column_scale_and_us76(tmp_path):
     humidity_fill(atm, comp.p[L.G_HUMIDITY_RH], comp.p[L.G_HUMIDITY_SCALE])
     assert air(atm, 0.0, 1.0)[0] == pytest.approx(ref, rel=8e-4)  # 30 C at sea level, 80 %
     assert air(us76_state(15.0), 0.0, 1.0)[0] == pytest.approx(ref_dry, rel=8e-4)  # the standard is dry
+
+
+def test_density_gradient_isothermal_layer_and_finite_differences():
+    """d rho/dz of ``air_gradient``: in US76's isothermal layer (11-20 km geopotential) rho falls as
+    exp(-g0 M0 H / (R* T)), so d rho/dz = -rho g0 M0 / (R* T) (r0 / (r0 + z))^2 exactly; elsewhere
+    (lapse layers, a hot humid day, a humid sounding with its hydrostatic extensions) it matches a
+    central difference of the density itself."""
+    g0, m0, r_star = 9.80665, 0.0289644, 8.31432
+    z = geometric(15000.0)
+    rho, _, t, _, d = air_gradient(us76_state(0.0), z, 1.3)
+    assert t == pytest.approx(216.65, abs=1e-9)
+    assert d == pytest.approx(-rho * g0 * m0 / (r_star * t) * (R_EARTH / (R_EARTH + z)) ** 2, rel=1e-12)
+    humid = us76_state(15.0)
+    humidity_fill(humid, 70.0, 1.0)
+    zt = np.array([-100.0, 0.0, 150.0, 400.0, 900.0, 1500.0])
+    sounding = table_state(zt, [101325.0, 100100.0, 98300.0, 95400.0, 89800.0, 83500.0],
+                           [299.0, 298.0, 297.1, 295.5, 292.0, 288.4], [2400.0, 2300.0, 2150.0, 1900.0, 1500.0, 1200.0])
+    humidity_fill(sounding, 0.0, 0.8)
+    for atm, heights in ((us76_state(0.0), [500.0, 8000.0, 25000.0, 40000.0, 60000.0]),
+                         (humid, [300.0, 5000.0, 9000.0]), (sounding, [-500.0, 75.0, 1000.0, 2500.0])):
+        for zz in heights:
+            h = 0.05
+            numeric = (air(atm, zz + h, 1.0)[0] - air(atm, zz - h, 1.0)[0]) / (2 * h)
+            assert air_gradient(atm, zz, 1.0)[4] == pytest.approx(numeric, rel=1e-5)
+            assert air_gradient(atm, zz, 1.0)[:4] == air(atm, zz, 1.0)

@@ -15,7 +15,7 @@ from conftest import reference_drop
 from kernel_probe import body_to_ned, evaluate, state
 
 from airdrop.core import layout as L
-from airdrop.core.wind import gust_and_rate
+from airdrop.core.wind import gust_and_rate, mean_wind, mean_wind_gradient
 from airdrop.scenario import validate_data
 from airdrop.scenario.compile import compile_scenario, run_one
 
@@ -231,3 +231,29 @@ def test_instant_opening_impulse_uses_the_wind_at_the_canopy():
     assert at_cm == 0.0
     assert at_canopy > 0.05  # the canopy's lateral air mass drags the payload along (k33 = 0.5)
     assert shear == pytest.approx(at_canopy, rel=1e-9)
+
+
+@pytest.mark.parametrize("wind", [
+    {"model": "constant", "speed_mps": 7.0, "from_deg": 250.0, "shear_mps_per_km": 3.0},
+    {"model": "power_law", "speed_mps": 6.0, "from_deg": 300.0, "reference_height_m": 10.0, "exponent": 0.2},
+    {"model": "log", "speed_mps": 6.0, "from_deg": 30.0, "reference_height_m": 10.0, "roughness_m": 0.1},
+    {"model": "profile", "altitudes_m": [0.0, 700.0, 2100.0], "east_mps": [1.0, 8.0, -3.0],
+     "north_mps": [-2.0, 4.0, 5.0]},
+    {"model": "table", "file": "wind.csv", "scale": 1.5},
+])
+def test_mean_wind_gradient_is_the_slope_of_the_wind(wind, tmp_path):
+    """The canopy's wind rate uses d(wind)/dz from the law itself: it must be the slope of the mean wind
+    (a central difference of the values), inside pieces and over the smooth laws."""
+    (tmp_path / "wind.csv").write_text("altitude_m,east_mps,north_mps\n0,2,-1\n400,5,0\n1300,9,3\n3000,14,6\n")
+    data = reference_drop()
+    data["environment"]["ground_altitude_m"] = 50.0
+    data["environment"]["wind"] = wind
+    comp = compile_scenario(validate_data(data), tmp_path)
+    for z in (80.0, 230.0, 555.0, 1010.0, 1900.0, 2600.0, 3500.0):
+        n, e, gn, ge = mean_wind_gradient(comp.wmodel, comp.p, comp.wtab, z)
+        assert (n, e) == mean_wind(comp.wmodel, comp.p, comp.wtab, z)
+        h = 1e-3
+        (n1, e1), (n0, e0) = (mean_wind(comp.wmodel, comp.p, comp.wtab, z + s * h) for s in (1, -1))
+        assert gn == pytest.approx((n1 - n0) / (2 * h), rel=1e-6, abs=1e-9)
+        assert ge == pytest.approx((e1 - e0) / (2 * h), rel=1e-6, abs=1e-9)
+        assert math.hypot(gn, ge) > 0.0 or wind["model"] in ("table", "profile") and z > 2100.0

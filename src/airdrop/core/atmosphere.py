@@ -144,6 +144,8 @@ def _layer_pressure(p_base, t_base, lapse, dh):
 
 @no_alloc
 def _us76(atm, z):
+    """(p Pa, T K, d ln p/dz 1/m, dT/dz K/m) of the shifted US76 at geometric altitude ``z`` (m): the layer's
+    hydrostatic law, dH/dz = (r0 / (r0 + z))^2 from eq. (18)."""
     h = R_EARTH * z / (R_EARTH + z)
     i = 0
     for k in range(1, _N_LAYERS):
@@ -152,30 +154,69 @@ def _us76(atm, z):
     dh = h - _H_BASE[i]
     t = atm[2 + i] + _LAPSE[i] * dh
     p = _layer_pressure(atm[2 + _N_LAYERS + i], atm[2 + i], _LAPSE[i], dh)
-    return p, t
+    dh_dz = (R_EARTH / (R_EARTH + z)) ** 2
+    return p, t, -G0 * M0 / (R_STAR * t) * dh_dz, _LAPSE[i] * dh_dz
 
 
 @no_alloc
 def _table(atm, z):
-    """(p Pa, T K, e Pa) of a sounding table at altitude ``z`` (m)."""
+    """(p Pa, T K, e Pa, d ln p/dz, dT/dz, de/dz) of a sounding table at altitude ``z`` (m): linear in
+    (ln p, T, e) between levels, isothermal and hydrostatic beyond its ends (e in proportion to p)."""
     n = int(atm[1])
     za = atm[2:2 + n]
     lp = atm[2 + n:2 + 2 * n]
     ta = atm[2 + 2 * n:2 + 3 * n]
     ea = atm[2 + 3 * n:2 + 4 * n]
-    if z <= za[0]:
-        t = ta[0]
-        p = math.exp(lp[0]) * math.exp(-G0 * (z - za[0]) / (R_AIR * t))
-        return p, t, ea[0] * p / math.exp(lp[0])
-    if z >= za[n - 1]:
-        t = ta[n - 1]
-        p = math.exp(lp[n - 1]) * math.exp(-G0 * (z - za[n - 1]) / (R_AIR * t))
-        return p, t, ea[n - 1] * p / math.exp(lp[n - 1])
+    if z <= za[0] or z >= za[n - 1]:
+        j = 0 if z <= za[0] else n - 1
+        t = ta[j]
+        dlnp = -G0 / (R_AIR * t)
+        p = math.exp(lp[j]) * math.exp(dlnp * (z - za[j]))
+        e = ea[j] * p / math.exp(lp[j])
+        return p, t, e, dlnp, 0.0, e * dlnp
     i = interval(za, n, z, False)
-    w = (z - za[i]) / (za[i + 1] - za[i])
+    dz = za[i + 1] - za[i]
+    w = (z - za[i]) / dz
     t = ta[i] + w * (ta[i + 1] - ta[i])
     p = math.exp(lp[i] + w * (lp[i + 1] - lp[i]))
-    return p, t, ea[i] + w * (ea[i + 1] - ea[i])
+    return (p, t, ea[i] + w * (ea[i + 1] - ea[i]), (lp[i + 1] - lp[i]) / dz, (ta[i + 1] - ta[i]) / dz,
+            (ea[i + 1] - ea[i]) / dz)
+
+
+@no_alloc
+def air_gradient(atm, z, density_scale):
+    """:func:`air` and the density's altitude derivative.
+
+    d rho/dz = s ((dp/dz - (1 - eps) de/dz) / (R_d T) - rho_0 (dT/dz) / T), rho_0 the unscaled density,
+    from the same laws: the hydrostatic dp/dz of the US76 layer or the sounding's segment slopes; for
+    US76 with a relative humidity de/dz = RH e_s'(T) dT/dz, Bolton's e_s' = e_s 17.67 * 243.5 / (T_c +
+    243.5)^2.
+
+    Returns
+    -------
+    rho_kgm3, pressure_pa, temperature_k, sound_speed_mps, drho_dz_kgm4 : float
+    """
+    hum = atm[atm.shape[0] - 1]
+    if atm[0] == ATM_US76:
+        p, t, dlnp, dt = _us76(atm, z)
+        e = 0.0
+        de = 0.0
+        if hum != 0.0:
+            tc = t - 273.15
+            e = hum * saturation_vapour_pressure(t)
+            de = e * 17.67 * 243.5 / (tc + 243.5) ** 2 * dt
+    else:
+        p, t, e, dlnp, dt, de = _table(atm, z)
+        e *= hum
+        de *= hum
+    dp = p * dlnp
+    if e > p:  # no more vapour than air
+        e = p
+        de = dp
+    # moist air: rho = (p - e) / (R_d T) + e / (R_v T), R_v = R_d / eps (WMO-No. 8, Annex 4.B)
+    rho0 = (p - (1.0 - EPS_WATER) * e) / (R_AIR * t)
+    drho = density_scale * ((dp - (1.0 - EPS_WATER) * de) / (R_AIR * t) - rho0 * dt / t)
+    return density_scale * rho0, p, t, math.sqrt(GAMMA * R_AIR * t), drho
 
 
 @no_alloc
@@ -195,17 +236,7 @@ def air(atm, z, density_scale):
     -------
     rho_kgm3, pressure_pa, temperature_k, sound_speed_mps : float
     """
-    hum = atm[atm.shape[0] - 1]
-    if atm[0] == ATM_US76:
-        p, t = _us76(atm, z)
-        e = hum * saturation_vapour_pressure(t) if hum != 0.0 else 0.0
-    else:
-        p, t, e = _table(atm, z)
-        e *= hum
-    e = min(e, p)
-    # moist air: rho = (p - e) / (R_d T) + e / (R_v T), R_v = R_d / eps (WMO-No. 8, Annex 4.B)
-    rho = density_scale * (p - (1.0 - EPS_WATER) * e) / (R_AIR * t)
-    a = math.sqrt(GAMMA * R_AIR * t)
+    rho, p, t, a, _ = air_gradient(atm, z, density_scale)
     return rho, p, t, a
 
 

@@ -48,7 +48,7 @@ from .aerodynamics import (
     payload_aero,
     viscosity,
 )
-from .atmosphere import air
+from .atmosphere import air, air_gradient
 from .gravity import gravity
 from .jit import no_alloc
 from .pitot import pitot_reading
@@ -186,9 +186,8 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     roll_rate, pitch_rate, yaw_rate = y[L.Y_P], y[L.Y_Q], y[L.Y_R]
     alt = -y[L.Y_DOWN]
     dscale = par[L.G_DENSITY_SCALE]
-    rho, _, t_air, a_snd = air(atm, alt, dscale)
+    rho, _, t_air, a_snd, drho_dh = air_gradient(atm, alt, dscale)
     mu = viscosity(t_air)
-    drho_dh = np.nan  # d(rho)/dh over 1 m, evaluated when a canopy's apparent mass first needs it
     # kinematics
     vn = rm[0][0] * u + rm[0][1] * v + rm[0][2] * w
     ve = rm[1][0] * u + rm[1][1] * v + rm[1][2] * w
@@ -308,9 +307,6 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
         r5 -= l_cp * cf1
         drho_dt = 0.0  # of the apparent-mass models only the canopy's scales with the density
         if pc[L.C_AM_MODEL] == L.AM_CANOPY:
-            if math.isnan(drho_dh):
-                rho_up, _, _, _ = air(atm, alt + 1.0, dscale)
-                drho_dh = rho_up - rho
             drho_dt = drho_dh * hdot
         am, dam = apparent_mass_open(pc, s_geo, ds_geo, rho, drho_dt)
         a_uu, a_vv, a_vr, a_wq, a_rr = transfer_to_cm(am, l_cp)

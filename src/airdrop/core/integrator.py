@@ -50,7 +50,7 @@ from .sequence import (
     start_fills,
 )
 from .stepcontrol import COOLDOWN_START, ERR_OLD_MIN, next_step_size, update_stiffness
-from .steppers import NY, dense, eval_rhs, trial_step
+from .steppers import NY, RHS_PER_DP5, dense, dp_step, eval_rhs, trial_step
 
 TINY_STEP = 1e-12  # relative step (to 1 + t) below which the integration has underflowed, s
 
@@ -451,7 +451,11 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
         # a step ending on a break samples its left limit there
         t_end = np.nextafter(tb, -np.inf) if hit_break else t + hh
         stiff = sw[L.SW_STIFF] != 0.0
-        err, stiffness, n = trial_step(stiff, t, y, hh, t_end, k1, ynew, k7, aux_new, rtol, atol, model, ks, jac)
+        if stiff:
+            err, stiffness, n = trial_step(stiff, t, y, hh, t_end, k1, ynew, k7, aux_new, rtol, atol, model, ks, jac)
+        else:  # called directly: trial_step, which may allocate (ROS2's solves), counts its array arguments
+            err, stiffness = dp_step(t, y, hh, t_end, k1, ynew, k7, aux_new, rtol, atol, model, ks)
+            n = RHS_PER_DP5
         n_rhs += n
         if not (err <= 1.0):
             rejected += 1

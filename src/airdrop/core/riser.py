@@ -30,7 +30,7 @@ from numba import njit
 
 from . import layout as L
 from .aerodynamics import apparent_mass_terms, drag_area, viscosity
-from .atmosphere import air
+from .atmosphere import air_gradient
 from .gravity import gravity
 from .jit import no_alloc
 from .rotation import state_dcm
@@ -150,8 +150,7 @@ def _canopy_derivatives(t, y, dy, par, pc, csc, atm, wmodel, wtab, gst, dscale, 
     dissipation integrands (``RS_*`` slots of ``dy``), with the line pulling at ``tension`` along ``-d``."""
     b = int(pc[L.C_RISER_STATE])
     alt_c = -y[b + L.RS_D]
-    rho, _, t_air, a_snd = air(atm, alt_c, dscale)
-    rho_up, _, _, _ = air(atm, alt_c + 1.0, dscale)
+    rho, _, t_air, a_snd, drho_dz = air_gradient(atm, alt_c, dscale)
     hdot = -y[b + L.RS_VD]
     mn, me, gn, ge = mean_wind_gradient(wmodel, par, wtab, alt_c)
     up, gup = vertical_wind(par, alt_c)
@@ -164,7 +163,7 @@ def _canopy_derivatives(t, y, dy, par, pc, csc, atm, wmodel, wtab, gst, dscale, 
     else:
         d0 = 2.0 * math.sqrt(pc[L.C_AREA] / math.pi)
         cds = drag_area(pc, csc, t, 0.5 * rho * speed * speed, speed / a_snd, rho * speed * d0 / viscosity(t_air), alt_c)
-    am, dam = apparent_mass_terms(pc, csc, t, rho, (rho_up - rho) * hdot)
+    am, dam = apparent_mass_terms(pc, csc, t, rho, drho_dz * hdot)
     ma = am[L.ALPHA11]
     dma = dam[L.ALPHA11]
     g = gravity(par, alt_c)

@@ -44,26 +44,32 @@ W_PROFILE = 5
 
 @no_alloc
 def _interp_table(tab, z):
-    """Linear interpolation of (alt, east, north) rows; the end values hold beyond the table."""
+    """Linear interpolation of (alt, east, north) rows, the end values holding beyond the table:
+    (east, north) and their altitude slopes (those of the row interval ``z`` lies in; 0 beyond)."""
     n = tab.shape[0]
     if n == 0:
-        return 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0
     if z <= tab[0, 0]:
-        return tab[0, 1], tab[0, 2]
+        return tab[0, 1], tab[0, 2], 0.0, 0.0
     if z >= tab[n - 1, 0]:
-        return tab[n - 1, 1], tab[n - 1, 2]
+        return tab[n - 1, 1], tab[n - 1, 2], 0.0, 0.0
     lo = interval(tab[:, 0], n, z, True)
     hi = lo + 1
-    w = (z - tab[lo, 0]) / (tab[hi, 0] - tab[lo, 0])
-    return tab[lo, 1] + w * (tab[hi, 1] - tab[lo, 1]), tab[lo, 2] + w * (tab[hi, 2] - tab[lo, 2])
+    dz = tab[hi, 0] - tab[lo, 0]
+    w = (z - tab[lo, 0]) / dz
+    de = tab[hi, 1] - tab[lo, 1]
+    dn = tab[hi, 2] - tab[lo, 2]
+    return tab[lo, 1] + w * de, tab[lo, 2] + w * dn, de / dz, dn / dz
 
 
 @no_alloc
-def mean_wind(model, par, tab, z):
-    """Mean wind at geometric altitude ``z`` (m): (north, east) in m/s, air velocity over ground."""
+def mean_wind_gradient(model, par, tab, z):
+    """Mean wind at geometric altitude ``z`` (m) and its altitude gradient: (north, east) in m/s (air
+    velocity over ground) and (d north/dz, d east/dz) in (m/s) per m, the derivatives of the same laws
+    (the slope of the linear piece ``z`` lies on for tables and node profiles, at a corner that of one
+    of its two pieces; 0 where the wind is held constant)."""
     agl = z - par[L.G_GROUND_ALT]
-    wn = 0.0
-    we = 0.0
+    wn = we = gn = ge = 0.0
     shear = par[L.G_WIND_SHEAR]
     dn = de = 0.0
     if model == W_CONSTANT or model == W_POWER or model == W_LOG or shear != 0.0:
@@ -74,30 +80,45 @@ def mean_wind(model, par, tab, z):
         wn = par[L.G_WIND_SPEED] * dn
         we = par[L.G_WIND_SPEED] * de
     elif model == W_TABLE:
-        e, n = _interp_table(tab, z)
-        wn = par[L.G_WIND_SCALE] * n
-        we = par[L.G_WIND_SCALE] * e
+        e, n, se, sn = _interp_table(tab, z)
+        sc = par[L.G_WIND_SCALE]
+        wn, we, gn, ge = sc * n, sc * e, sc * sn, sc * se
     elif model == W_POWER:
         if agl > 0.0:
-            u = par[L.G_WIND_SPEED] * (agl / par[L.G_WIND_REF_ALT]) ** par[L.G_WIND_EXPONENT]
-            wn = u * dn
-            we = u * de
+            alpha = par[L.G_WIND_EXPONENT]
+            u = par[L.G_WIND_SPEED] * (agl / par[L.G_WIND_REF_ALT]) ** alpha
+            du = alpha * u / agl  # d/dz of U (z / z_ref)^alpha
+            wn, we, gn, ge = u * dn, u * de, du * dn, du * de
     elif model == W_LOG:
         z0 = par[L.G_WIND_ROUGHNESS]
         if agl > z0:
-            u = par[L.G_WIND_SPEED] * math.log(agl / z0) / math.log(par[L.G_WIND_REF_ALT] / z0)
-            wn = u * dn
-            we = u * de
+            c = par[L.G_WIND_SPEED] / math.log(par[L.G_WIND_REF_ALT] / z0)
+            u = c * math.log(agl / z0)
+            du = c / agl  # d/dz of U ln(z / z0) / ln(z_ref / z0)
+            wn, we, gn, ge = u * dn, u * de, du * dn, du * de
     elif model == W_PROFILE:
         k, w = node_piece(par, L.G_WIND_NODE_ALT, int(par[L.G_WIND_NODES]), z)
         we = par[L.G_WIND_NODE_EAST + k]
         wn = par[L.G_WIND_NODE_NORTH + k]
         if w > 0.0:
-            we += w * (par[L.G_WIND_NODE_EAST + k + 1] - we)
-            wn += w * (par[L.G_WIND_NODE_NORTH + k + 1] - wn)
+            dz = par[L.G_WIND_NODE_ALT + k + 1] - par[L.G_WIND_NODE_ALT + k]
+            d_e = par[L.G_WIND_NODE_EAST + k + 1] - we
+            d_n = par[L.G_WIND_NODE_NORTH + k + 1] - wn
+            ge, gn = d_e / dz, d_n / dz
+            we += w * d_e
+            wn += w * d_n
     if shear != 0.0 and agl > 0.0:
         wn += shear * agl / 1000.0 * dn
         we += shear * agl / 1000.0 * de
+        gn += shear / 1000.0 * dn
+        ge += shear / 1000.0 * de
+    return wn, we, gn, ge
+
+
+@no_alloc
+def mean_wind(model, par, tab, z):
+    """Mean wind at geometric altitude ``z`` (m): (north, east) in m/s, air velocity over ground."""
+    wn, we, _, _ = mean_wind_gradient(model, par, tab, z)
     return wn, we
 
 
@@ -196,15 +217,6 @@ def gust(gtab, t, scale):
     (the spline of :func:`gust_and_rate`)."""
     g = gust_and_rate(gtab, t, scale)
     return g[0], g[1], g[2]
-
-
-@no_alloc
-def mean_wind_gradient(model, par, tab, z):
-    """Mean wind (north, east) at altitude ``z`` (m/s) and its altitude gradient ((m/s) per m), the
-    gradient as the forward difference over 1 m (exact on linear profiles and between table nodes)."""
-    n0, e0 = mean_wind(model, par, tab, z)
-    n1, e1 = mean_wind(model, par, tab, z + 1.0)
-    return n0, e0, n1 - n0, e1 - e0
 
 
 @no_alloc
