@@ -167,7 +167,11 @@ class Fitter:
         flights a per-flight effect leaves alone all reuse their flights."""
         key = self._keys.get(id(comp))
         rows = [(key, P[i].tobytes()) for i in range(P.shape[0])]
-        out = [self._flights.get(r) if key is not None else None for r in rows]
+        with self._lock:  # least recently used out first: a baseline every candidate needs stays
+            out = [self._flights.get(r) if key is not None else None for r in rows]
+            for r, o in zip(rows, out):
+                if o is not None:
+                    self._flights.move_to_end(r)
         todo = [i for i, o in enumerate(out) if o is None]
         if todo:
             Pt = P[todo]
