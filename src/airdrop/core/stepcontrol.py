@@ -2,7 +2,8 @@
 
 The step ratio after a step is SAFETY err^(-1/(q+1)) clipped to [MIN_FACTOR, MAX_FACTOR], q the
 order of the embedded error estimate (Hairer, Norsett & Wanner, Solving ODEs I, sec. II.4; the
-constants named as in scipy's ``integrate/_ivp/rk.py``). Method ``auto`` starts explicit (DOPRI5)
+constants named as in scipy's ``integrate/_ivp/rk.py``); after an accepted explicit step the PI ratio
+SAFETY err^-(1/5 - 0.75 beta) err_prev^beta (PI_BETA), and no growth right after a rejection. Method ``auto`` starts explicit (DOPRI5)
 and switches to the Rosenbrock method ROS2 on Hairer's stiffness test (Solving ODEs II, sec. IV.2),
 keeping it only while it pays; the switch state is the ``sw`` row (``layout.SW_*``).
 """

@@ -30,7 +30,8 @@ NOISE_FLOOR = 1.1
 AMBIGUOUS = 0.02
 # a fit ends at the first step that lowers -2 ln L by less than this: with the scale profiled, a
 # relative change d of the residual sum of squares over m residuals moves -2 ln L by about m d, and
-# the criteria compare -2 ln B against 10 (BAYES_MIN); the flights' rounding noise is ~1e-7 of it
+# the criteria compare -2 ln B against 10 (BAYES_MIN); the flights' rounding noise is ~1e-7 of the
+# cost, which scipy's own ftol test (it also asks for a trust-region ratio > 0.25) rarely sees past
 FIT_DEVIANCE_STEP = 0.01
 PER_FLIGHT = ("wind", "vertical_air", "atmosphere", "humidity", "height_reference", "sensor_lag", "sensor_bias")
 
