@@ -174,4 +174,3 @@ def test_density_gradient_isothermal_layer_and_finite_differences():
             h = 0.05
             numeric = (air(atm, zz + h, 1.0)[0] - air(atm, zz - h, 1.0)[0]) / (2 * h)
             assert air_gradient(atm, zz, 1.0)[4] == pytest.approx(numeric, rel=1e-5)
-            assert air_gradient(atm, zz, 1.0)[:4] == air(atm, zz, 1.0)

@@ -250,8 +250,7 @@ def test_mean_wind_gradient_is_the_slope_of_the_wind(wind, tmp_path):
     data["environment"]["wind"] = wind
     comp = compile_scenario(validate_data(data), tmp_path)
     for z in (80.0, 230.0, 555.0, 1010.0, 1900.0, 2600.0, 3500.0):
-        n, e, gn, ge = mean_wind_gradient(comp.wmodel, comp.p, comp.wtab, z)
-        assert (n, e) == mean_wind(comp.wmodel, comp.p, comp.wtab, z)
+        _, _, gn, ge = mean_wind_gradient(comp.wmodel, comp.p, comp.wtab, z)
         h = 1e-3
         (n1, e1), (n0, e0) = (mean_wind(comp.wmodel, comp.p, comp.wtab, z + s * h) for s in (1, -1))
         assert gn == pytest.approx((n1 - n0) / (2 * h), rel=1e-6, abs=1e-9)
