@@ -201,16 +201,15 @@ def refine(residual_fn: Callable[[np.ndarray], np.ndarray] | None, x0, lower, up
 
         res = optimize.least_squares(fun, x0, jac="2-point", bounds=(lo, hi), method="trf", x_scale="jac",
                                      max_nfev=max_nfev, diff_step=diff_step)
-        return RefineResult(x=res.x, residuals=res.fun, jac=np.atleast_2d(res.jac), cost=float(res.cost),
-                            nfev=count[0], success=bool(res.success), message=str(res.message))
-    bj = BatchJacobian(residual_batch, lo, hi, diff_step, count, rel_cost_tol)
-    try:
-        res = optimize.least_squares(bj.residuals, x0, jac=bj.jac, bounds=(lo, hi), method="trf", x_scale="jac",
-                                     max_nfev=max_nfev, diff_step=diff_step)
-    except Converged as c:
-        return RefineResult(x=c.x, residuals=c.f, jac=np.atleast_2d(c.J), cost=0.5 * float(np.sum(c.f ** 2)),
-                            nfev=count[0], success=True,
-                            message=f"the last step lowered the cost by less than {rel_cost_tol:.3g} of it")
+    else:
+        bj = BatchJacobian(residual_batch, lo, hi, diff_step, count, rel_cost_tol)
+        try:
+            res = optimize.least_squares(bj.residuals, x0, jac=bj.jac, bounds=(lo, hi), method="trf", x_scale="jac",
+                                         max_nfev=max_nfev, diff_step=diff_step)
+        except Converged as c:
+            return RefineResult(x=c.x, residuals=c.f, jac=np.atleast_2d(c.J), cost=0.5 * float(np.sum(c.f ** 2)),
+                                nfev=count[0], success=True,
+                                message=f"the last step lowered the cost by less than {rel_cost_tol:.3g} of it")
     return RefineResult(x=res.x, residuals=res.fun, jac=np.atleast_2d(res.jac), cost=float(res.cost),
                         nfev=count[0], success=bool(res.success), message=str(res.message))
 
