@@ -166,6 +166,41 @@ def test_refine_stops_when_the_cost_no_longer_falls_above_the_simulator_noise():
     assert nfev[1] < 0.85 * nfev[0]
 
 
+def test_gauss_newton_start_for_a_parameter_starting_at_zero():
+    """An offset that starts at 0 gives scipy's trust region a start a hair wide (its radius is
+    |x0| in the Jacobian-scaled variables), so the fit crawls out one doubling per Jacobian. The
+    Gauss-Newton start reaches the same optimum as scipy with the analytic Jacobian started at the
+    truth, with fewer simulations."""
+    t = np.linspace(0.0, 10.0, 200)
+    truth = np.array([50.0, 0.7])  # offset (starts at 0), decay rate
+    data = truth[0] + 20.0 * np.exp(-truth[1] * t) + 0.1 * np.random.default_rng(5).standard_normal(t.size)
+
+    def res(x):
+        return x[0] + 20.0 * np.exp(-x[1] * t) - data
+
+    lo, hi = np.array([-100.0, 0.1]), np.array([100.0, 5.0])
+    exact = optimize.least_squares(res, truth, bounds=(lo, hi), xtol=1e-14, ftol=1e-14, gtol=1e-14,
+                                   jac=lambda x: np.column_stack([np.ones_like(t), -20.0 * t * np.exp(-x[1] * t)]))
+    fits = [refine(None, [0.0, 1.0], lo, hi, residual_batch=lambda X: np.array([res(x) for x in X]),
+                   diff_step=1e-6, gauss_newton_start=g) for g in (False, True)]
+    for f in fits:
+        assert f.cost == pytest.approx(exact.cost, rel=1e-9) and np.allclose(f.x, exact.x, rtol=1e-6)
+    assert fits[1].nfev < 0.8 * fits[0].nfev
+
+
+def test_gauss_newton_start_refused_where_the_linear_model_fails():
+    """From x = 0.01 the linearised step of x^2 - 1 = 0 overshoots to the edge of the box, where the
+    cost is higher: the start is refused, and the fit is the plain one, flight for flight (the Jacobian
+    flown for the step is the one scipy asks for first)."""
+    def batch(X):
+        return np.array([[x[0] ** 2 - 1.0, 0.5 * (x[0] ** 2 - 1.0)] for x in X])
+
+    plain, started = (refine(None, [0.01], [-10.0], [10.0], residual_batch=batch, diff_step=1e-6,
+                             gauss_newton_start=g) for g in (False, True))
+    assert abs(abs(plain.x[0]) - 1.0) < 1e-6
+    assert np.array_equal(started.x, plain.x) and started.nfev == plain.nfev
+
+
 def test_channel_weights_estimators():
     rng = np.random.default_rng(1)
     t = np.linspace(0, 10, 4000)

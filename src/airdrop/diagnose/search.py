@@ -160,7 +160,7 @@ class Joint:
         inset = 1e-3 * (hi - lo)
         m = self.labels(rows).size  # residuals in the fit
         res = refine(None, np.clip(x0, lo + inset, hi - inset), lo, hi, residual_batch=batch, max_nfev=max_nfev,
-                     diff_step=1e-3, rel_cost_tol=FIT_DEVIANCE_STEP / max(m, 1))
+                     diff_step=1e-3, rel_cost_tol=FIT_DEVIANCE_STEP / max(m, 1), gauss_newton_start=True)
         return res.x, float(np.sum(res.residuals ** 2)), res.jac, res.residuals
 
     def train_rows(self):

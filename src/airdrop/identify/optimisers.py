@@ -22,6 +22,7 @@ from .jacobian import BatchJacobian, Converged
 
 MAD_TO_SIGMA = 1.482602218505602  # 1 / Phi^-1(3/4): MAD -> sigma for Gaussian data
 BatchFn = Callable[[np.ndarray], np.ndarray]
+START_INSET = 1e-3  # share of a parameter's range a Gauss-Newton start keeps inside its box
 
 
 def _check_bounds(lower, upper, names=None) -> tuple[np.ndarray, np.ndarray]:
@@ -162,7 +163,7 @@ class RefineResult:
 
 def refine(residual_fn: Callable[[np.ndarray], np.ndarray] | None, x0, lower, upper, *,
            residual_batch: BatchFn | None = None, max_nfev: int = 200, diff_step: float = 1e-6,
-           rel_cost_tol: float | None = None) -> RefineResult:
+           rel_cost_tol: float | None = None, gauss_newton_start: bool = False) -> RefineResult:
     """Bounded nonlinear least squares (``scipy.optimize.least_squares``, method ``trf``).
 
     Parameters
@@ -184,6 +185,10 @@ def refine(residual_fn: Callable[[np.ndarray], np.ndarray] | None, x0, lower, up
         With ``residual_batch``: stop at the first accepted step that lowered the cost by less than
         ``rel_cost_tol`` times the cost, without scipy's trust-region ratio test
         (:mod:`airdrop.identify.jacobian`). Default: scipy's tests only.
+    gauss_newton_start : bool
+        With ``residual_batch`` and a parameter starting at 0 (within START_INSET of its range), where
+        scipy's trust region would start a hair wide: start scipy one bounded Gauss-Newton step from
+        ``x0`` (:meth:`airdrop.identify.jacobian.BatchJacobian.gauss_newton_start`).
 
     Returns
     -------
@@ -203,6 +208,9 @@ def refine(residual_fn: Callable[[np.ndarray], np.ndarray] | None, x0, lower, up
                                      max_nfev=max_nfev, diff_step=diff_step)
     else:
         bj = BatchJacobian(residual_batch, lo, hi, diff_step, count, rel_cost_tol)
+        inset = START_INSET * (hi - lo)
+        if gauss_newton_start and np.any(np.abs(x0) <= inset):
+            x0 = bj.gauss_newton_start(x0, inset)
         try:
             res = optimize.least_squares(bj.residuals, x0, jac=bj.jac, bounds=(lo, hi), method="trf", x_scale="jac",
                                          max_nfev=max_nfev, diff_step=diff_step)
