@@ -280,7 +280,14 @@ def _bilinear_at(xs, ys, grid, i, wx, j, wy):
 
 
 @no_alloc
-def payload_aero(par, mach_axis, alpha_axis, coef, va, rates, qbar, mach, alpha_deg):
+def total_alpha_deg(vx, vy, vz):
+    """Total angle of attack, deg, of the air-relative velocity (vx, vy, vz) in body axes:
+    atan2(sqrt(vy^2 + vz^2), vx)."""
+    return math.degrees(math.atan2(math.sqrt(vy * vy + vz * vz), vx))
+
+
+@no_alloc
+def payload_aero(par, mach_axis, alpha_axis, coef, va, rates, qbar, mach):
     """Aerodynamic force and moment on the payload in body axes (N, N m), about the centre of mass.
 
     Parameters
@@ -296,9 +303,8 @@ def payload_aero(par, mach_axis, alpha_axis, coef, va, rates, qbar, mach, alpha_
     rates : numpy.ndarray
         Body rates (roll, pitch, yaw rate), rad/s.
     qbar, mach : float
-        Dynamic pressure (Pa) and Mach number at the centre of mass.
-    alpha_deg : float
-        Total angle of attack there, deg: atan2(sqrt(va_y^2 + va_z^2), va_x) (the rhs has it already).
+        Dynamic pressure (Pa) and Mach number at the centre of mass (the table is read at the total
+        angle of attack, :func:`total_alpha_deg`).
 
     Returns
     -------
@@ -319,7 +325,7 @@ def payload_aero(par, mach_axis, alpha_axis, coef, va, rates, qbar, mach, alpha_
     else:
         cross = math.sqrt(va[1] ** 2 + va[2] ** 2)
         i, wx = _locate(mach_axis, mach)  # one cell for the three coefficients
-        j, wy = _locate(alpha_axis, alpha_deg)
+        j, wy = _locate(alpha_axis, math.degrees(math.atan2(cross, va[0])))
         ca = _bilinear_at(mach_axis, alpha_axis, coef[0], i, wx, j, wy)
         cn = _bilinear_at(mach_axis, alpha_axis, coef[1], i, wx, j, wy)
         cm = _bilinear_at(mach_axis, alpha_axis, coef[2], i, wx, j, wy)

@@ -162,7 +162,7 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     dy : numpy.ndarray
         Output, d(y)/dt (13).
     aux : numpy.ndarray
-        Output diagnostics (``layout.A_*``): qbar Pa, Mach, airspeed m/s, total angle of attack deg,
+        Output diagnostics (``layout.A_*``): qbar Pa, Mach, airspeed m/s, the air-relative velocity of C in body axes m/s,
         pitot reading Pa (``pitot.pitot_reading``), canopy pull on the payload N.
     par : numpy.ndarray
         Parameter vector (global block used here).
@@ -214,8 +214,9 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     aux[L.A_QBAR] = qbar
     aux[L.A_MACH] = mach
     aux[L.A_AIRSPEED] = speed
-    alpha_deg = math.degrees(math.atan2(math.sqrt(va[1] ** 2 + va[2] ** 2), va[0]))
-    aux[L.A_ALPHA] = alpha_deg
+    aux[L.A_VA_X] = va[0]  # the angle of attack is only taken where it is recorded (aerodynamics.total_alpha_deg)
+    aux[L.A_VA_Y] = va[1]
+    aux[L.A_VA_Z] = va[2]
     # a 4-slot rt (older callers) has no centre-of-mass shift
     cm_shift = rt[L.RT_CM_X] if rt.shape[0] > L.RT_CM_X else 0.0
     aux[L.A_PITOT] = pitot_reading(par, va, roll_rate, pitch_rate, yaw_rate, rho, cm_shift)
@@ -225,7 +226,7 @@ def rhs(t, y, dy, aux, par, chutes, cs, rt, atm, wmodel, wtab, gtab, mach_axis, 
     fy = m * g * rm[2][1]
     fz = m * g * rm[2][2]
     rates = y[L.Y_P:L.Y_R + 1]
-    fa, ma = payload_aero(par, mach_axis, alpha_axis, aero_coef, va, rates, qbar, mach, alpha_deg)
+    fa, ma = payload_aero(par, mach_axis, alpha_axis, aero_coef, va, rates, qbar, mach)
     fx += fa[0]
     fy += fa[1]
     fz += fa[2]

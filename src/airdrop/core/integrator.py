@@ -32,6 +32,7 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
+from .aerodynamics import total_alpha_deg
 from .atmosphere import ATM_US76, humidity_fill, us76_fill
 from .dynamics import dcm, euler_to_quat, opening_impulse, quat_to_euler
 from .jit import no_alloc
@@ -99,7 +100,7 @@ def _record(row, t, y, aux, mass, stage):
     row[L.T_AIRSPEED] = aux[L.A_AIRSPEED]
     row[L.T_MACH] = aux[L.A_MACH]
     row[L.T_QBAR] = aux[L.A_QBAR]
-    row[L.T_ALPHA] = aux[L.A_ALPHA]
+    row[L.T_ALPHA] = total_alpha_deg(aux[L.A_VA_X], aux[L.A_VA_Y], aux[L.A_VA_Z])
     row[L.T_PITCH] = math.degrees(pitch)
     row[L.T_YAW] = math.degrees(yaw)
     row[L.T_ROLL] = math.degrees(roll)
@@ -119,7 +120,7 @@ def _event_record(rec, t, y, aux, mass, impulse):
     rec[L.R_ALT] = -y[L.Y_DOWN]
     rec[L.R_QBAR] = aux[L.A_QBAR]
     rec[L.R_QBAR_PITOT] = aux[L.A_PITOT]
-    rec[L.R_ALPHA] = aux[L.A_ALPHA]
+    rec[L.R_ALPHA] = total_alpha_deg(aux[L.A_VA_X], aux[L.A_VA_Y], aux[L.A_VA_Z])
     rec[L.R_AIRSPEED] = aux[L.A_AIRSPEED]
     rec[L.R_MASS] = mass
     rec[L.R_FORCE] = aux[L.A_FORCE]

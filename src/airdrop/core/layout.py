@@ -253,12 +253,23 @@ N_RT = 5
 A_QBAR = 0  # dynamic pressure at the centre of mass, Pa
 A_MACH = 1
 A_AIRSPEED = 2  # m/s
-A_ALPHA = 3  # total angle of attack, deg
+A_VA_X = 3  # air-relative velocity of C along body x, m/s (with A_VA_Y, A_VA_Z: the total angle of attack)
 A_PITOT = 4  # nose pitot dynamic pressure, Pa
 A_FORCE = 5  # canopy pull on the payload, N
 A_ACCEL_X = 6  # specific force at C along body x (what an axial accelerometer reads), m/s2
 A_ACCEL = 7  # magnitude of the specific force at C, m/s2
-N_AUX = 8
+A_VA_Y = 8  # air-relative velocity of C along body y, m/s
+A_VA_Z = 9  # along body z, m/s
+N_AUX = 10
+
+# wind table rows (``scenario.tables.wind_table``, read by ``wind.mean_wind_gradient``): a level and the
+# slope of the linear piece above it (0 on the last row), so a lookup divides by nothing
+WT_ALT = 0  # altitude, m (increasing)
+WT_EAST = 1  # east wind, m/s
+WT_NORTH = 2  # north wind, m/s
+WT_D_EAST = 3  # (east wind at the next level - this one) / (altitude step), (m/s) per m
+WT_D_NORTH = 4
+N_WT = 5
 
 # --- apparent mass of one canopy about its own centre (aerodynamics.apparent_mass) -------------
 ALPHA11 = 0  # kg

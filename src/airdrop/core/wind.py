@@ -44,22 +44,21 @@ W_PROFILE = 5
 
 @no_alloc
 def _interp_table(tab, z):
-    """Linear interpolation of (alt, east, north) rows, the end values holding beyond the table:
-    (east, north) and their altitude slopes (those of the row interval ``z`` lies in; 0 beyond)."""
+    """Linear interpolation of the wind table's rows (``layout.WT_*``: level, east, north and the slopes
+    of the piece above), the end values holding beyond the table: (east, north) and their altitude
+    slopes (those of the row interval ``z`` lies in; 0 beyond)."""
     n = tab.shape[0]
     if n == 0:
         return 0.0, 0.0, 0.0, 0.0
-    if z <= tab[0, 0]:
-        return tab[0, 1], tab[0, 2], 0.0, 0.0
-    if z >= tab[n - 1, 0]:
-        return tab[n - 1, 1], tab[n - 1, 2], 0.0, 0.0
-    lo = interval(tab[:, 0], n, z, True)
-    hi = lo + 1
-    dz = tab[hi, 0] - tab[lo, 0]
-    w = (z - tab[lo, 0]) / dz
-    de = tab[hi, 1] - tab[lo, 1]
-    dn = tab[hi, 2] - tab[lo, 2]
-    return tab[lo, 1] + w * de, tab[lo, 2] + w * dn, de / dz, dn / dz
+    if z <= tab[0, L.WT_ALT]:
+        return tab[0, L.WT_EAST], tab[0, L.WT_NORTH], 0.0, 0.0
+    if z >= tab[n - 1, L.WT_ALT]:
+        return tab[n - 1, L.WT_EAST], tab[n - 1, L.WT_NORTH], 0.0, 0.0
+    lo = interval(tab[:, L.WT_ALT], n, z, True)
+    d = z - tab[lo, L.WT_ALT]
+    se = tab[lo, L.WT_D_EAST]
+    sn = tab[lo, L.WT_D_NORTH]
+    return tab[lo, L.WT_EAST] + d * se, tab[lo, L.WT_NORTH] + d * sn, se, sn
 
 
 @no_alloc
@@ -100,13 +99,13 @@ def mean_wind_gradient(model, par, tab, z):
         k, w = node_piece(par, L.G_WIND_NODE_ALT, int(par[L.G_WIND_NODES]), z)
         we = par[L.G_WIND_NODE_EAST + k]
         wn = par[L.G_WIND_NODE_NORTH + k]
-        if w > 0.0:
+        if w > 0.0:  # as a table row (_interp_table): the value plus the distance times the slope
             dz = par[L.G_WIND_NODE_ALT + k + 1] - par[L.G_WIND_NODE_ALT + k]
-            d_e = par[L.G_WIND_NODE_EAST + k + 1] - we
-            d_n = par[L.G_WIND_NODE_NORTH + k + 1] - wn
-            ge, gn = d_e / dz, d_n / dz
-            we += w * d_e
-            wn += w * d_n
+            ge = (par[L.G_WIND_NODE_EAST + k + 1] - we) / dz
+            gn = (par[L.G_WIND_NODE_NORTH + k + 1] - wn) / dz
+            d = z - par[L.G_WIND_NODE_ALT + k]
+            we += d * ge
+            wn += d * gn
     if shear != 0.0 and agl > 0.0:
         wn += shear * agl / 1000.0 * dn
         we += shear * agl / 1000.0 * de

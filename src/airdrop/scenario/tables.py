@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core import layout as L
 from ..core.atmosphere import table_state, us76_state, vapour_pressure_pa
 from ..errors import InputError
 from ..output.io import read_table
@@ -73,12 +74,25 @@ def table_vapour_pressure(df, path) -> np.ndarray | None:
 def wind_table(s: Scenario, base: Path) -> np.ndarray:
     w = s.environment.wind
     if w.model != "table":
-        return np.zeros((0, 3))
+        return np.zeros((0, L.N_WT))
     path = _resolve(base, w.file)
     df = read_table(path)
     _columns(df, ["altitude_m", "east_mps", "north_mps"], path)
     df = df.sort_values("altitude_m").drop_duplicates("altitude_m")
-    return np.ascontiguousarray(df[["altitude_m", "east_mps", "north_mps"]].to_numpy(float))
+    return wind_rows(df[["altitude_m", "east_mps", "north_mps"]].to_numpy(float))
+
+
+def wind_rows(levels: np.ndarray) -> np.ndarray:
+    """The kernel's wind table (``layout.WT_*``) from (altitude m increasing, east m/s, north m/s) rows:
+    each row with the slopes of the linear piece above it (0 on the last)."""
+    levels = np.asarray(levels, float)
+    tab = np.zeros((levels.shape[0], L.N_WT))
+    tab[:, [L.WT_ALT, L.WT_EAST, L.WT_NORTH]] = levels
+    if levels.shape[0] > 1:
+        dz = np.diff(levels[:, 0])
+        tab[:-1, L.WT_D_EAST] = np.diff(levels[:, 1]) / dz
+        tab[:-1, L.WT_D_NORTH] = np.diff(levels[:, 2]) / dz
+    return tab
 
 
 def aero_tables(s: Scenario, base: Path):
