@@ -30,9 +30,12 @@ NOISE_FLOOR = 1.1
 AMBIGUOUS = 0.02
 # a fit ends at the first step that lowers -2 ln L by less than this: with the scale profiled, a
 # relative change d of the residual sum of squares over m residuals moves -2 ln L by about m d, and
-# the criteria compare -2 ln B against 10 (BAYES_MIN); the flights' rounding noise is ~1e-7 of the
-# cost, which scipy's own ftol test (it also asks for a trust-region ratio > 0.25) rarely sees past
-FIT_DEVIANCE_STEP = 0.01
+# the criteria compare -2 ln B against 10 (BAYES_MIN) and held-out RMSEs within 2 % (AMBIGUOUS; a
+# step of 1 is a relative RMSE change of 1/(2m)); the flights' rounding noise is ~1e-7 of the cost,
+# which scipy's own ftol test (it also asks for a trust-region ratio > 0.25) rarely sees past. The
+# fits of real descents converge linearly (large residuals), about 3x per step in the end: 1 rather
+# than 0.01 saves those last steps (both EOSS flights: 6,657 -> 4,574 flights, the same answer)
+FIT_DEVIANCE_STEP = 1.0
 PER_FLIGHT = ("wind", "vertical_air", "atmosphere", "humidity", "height_reference", "sensor_lag", "sensor_bias")
 
 
