@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..identify.optimisers import refine
+from ..identify.optimisers import START_INSET, refine
 from ..scenario import set_path
 from .effects import SENSOR_FAULTS, Candidate
 from .priors import Priors, describe
@@ -160,7 +160,7 @@ class Joint:
 
         # start just inside the box: the trust-region reflective method scales a variable by its
         # distance to an active bound, so a start exactly on one (a lag of 0) would never move
-        inset = 1e-3 * (hi - lo)
+        inset = START_INSET * (hi - lo)
         m = self.labels(rows).size  # residuals in the fit
         res = refine(None, np.clip(x0, lo + inset, hi - inset), lo, hi, residual_batch=batch, max_nfev=max_nfev,
                      diff_step=1e-3, rel_cost_tol=FIT_DEVIANCE_STEP / max(m, 1), gauss_newton_start=True)
