@@ -325,7 +325,7 @@ def payload_aero(par, mach_axis, alpha_axis, coef, va, rates, qbar, mach):
     else:
         cross = math.sqrt(va[1] ** 2 + va[2] ** 2)
         i, wx = _locate(mach_axis, mach)  # one cell for the three coefficients
-        j, wy = _locate(alpha_axis, math.degrees(math.atan2(cross, va[0])))
+        j, wy = _locate(alpha_axis, total_alpha_deg(va[0], va[1], va[2]))
         ca = _bilinear_at(mach_axis, alpha_axis, coef[0], i, wx, j, wy)
         cn = _bilinear_at(mach_axis, alpha_axis, coef[1], i, wx, j, wy)
         cm = _bilinear_at(mach_axis, alpha_axis, coef[2], i, wx, j, wy)
