@@ -117,7 +117,8 @@ def elastic_main():
 
 
 def balloon_main():
-    """The EOSS balloon descents as imported (issue 26: target <= 10 ms and <= 25,000 rhs evaluations each)."""
+    """The EOSS balloon descents as imported (issue 26: target <= 10 ms and <= 25,000 rhs evaluations each):
+    the method the importer writes (``rosenbrock``: ROS34PW2 throughout) and method ``auto`` for comparison."""
     from airdrop.importers import run_import
 
     folder = Path(__file__).resolve().parents[1] / "validation" / "data" / "balloon_eoss"
@@ -127,11 +128,15 @@ def balloon_main():
             run_import("eoss", folder / f"{name}.csv", tmp / name)
             scen, base, _ = load_scenario(tmp / name / "scenario.yaml", None)
             comp = compile_scenario(scen, base)
-            s = run_one(comp, trajectory=False).summary
-            med, best = timeit(lambda: run_one(comp, trajectory=False), repeat=5)
-            print(f"{name} as imported: {s[L.S_LAND_TIME]:.0f} s simulated, {int(s[L.S_STEPS])} steps "
-                  f"({int(s[L.S_REJECTED])} rejected), {int(s[L.S_RHS])} rhs evaluations; landing only median "
-                  f"{med * 1e3:.1f} ms, best {best * 1e3:.1f} ms (target <= 10 ms, <= 25,000 rhs evaluations)")
+            for label, method in ((f"as imported ({scen.solver.method})", None), ("method auto", 0.0)):
+                if method is not None:
+                    comp.opts = comp.opts.copy()
+                    comp.opts[L.O_METHOD] = method
+                s = run_one(comp, trajectory=False).summary
+                med, best = timeit(lambda: run_one(comp, trajectory=False), repeat=5)
+                print(f"{name} {label}: {s[L.S_LAND_TIME]:.0f} s simulated, {int(s[L.S_STEPS])} steps "
+                      f"({int(s[L.S_REJECTED])} rejected), {int(s[L.S_RHS])} rhs evaluations; landing only median "
+                      f"{med * 1e3:.1f} ms, best {best * 1e3:.1f} ms (target <= 10 ms, <= 25,000 rhs evaluations)")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

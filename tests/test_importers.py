@@ -50,7 +50,9 @@ def _balanced(summary):
 
 def _check_scenario(scn, out: Path):
     """The contract keys, and every referenced file exists relative to the scenario's folder."""
-    assert set(scn) - {"placeholders"} == {"name", "environment", "vehicle", "release", "parachutes", "sequence"}
+    assert set(scn) - {"placeholders", "solver"} == {"name", "environment", "vehicle", "release", "parachutes",
+                                                     "sequence"}
+    assert set(scn.get("solver", {})) <= {"method"}
     assert set(scn["vehicle"]) == {"mass_kg", "inertia_kgm2", "reference_area_m2", "cd"}
     assert set(scn["release"]) == {"altitude_m", "speed_mps", "flight_path_deg", "heading_deg",
                                    "latitude_deg", "longitude_deg"}
@@ -338,6 +340,7 @@ def test_eoss_324_fixture(tmp_path):
     lo = -m.loc[m["altitude_m"] < m["altitude_m"].iloc[-1] + 1500, "v_up_mps"].median()
     assert 15 < hi < 45 and 2.5 < lo < 7
     _check_scenario(scn, tmp_path)
+    assert scn["solver"] == {"method": "rosenbrock"}  # an hour's steady descent: the L-stable method throughout
     chute = scn["parachutes"][0]
     assert scn["vehicle"]["mass_kg"] / (chute["cd"] * chute["area_m2"]) == pytest.approx(
         s["m_over_cds_kg_per_m2"], rel=1e-3)

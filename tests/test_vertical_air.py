@@ -167,6 +167,8 @@ def test_a_profile_node_moved_by_path_moves_its_vertical_air_node_as_the_yaml_do
     fit = simulate_channels(make_problem(comp, obs, [(path, 1200.0, 2200.0)], ["v_up_mps"], n_jobs=1), [[moved]])
     fit_edited = simulate_channels(make_problem(ecomp, obs, [(path, 1200.0, 2200.0)], ["v_up_mps"], n_jobs=1), [[moved]])
     assert np.array_equal(fit, fit_edited)
-    assert np.allclose(fit[0, :, 0], obs["v_up_mps"], rtol=0.0, atol=1e-9)  # identify stops at the last time
+    # identify stops at the last time: its last step ends there, where the batch samples a longer step's dense
+    # output, so the last row agrees to the solver's tolerance (1e-6; 1.4e-8 m/s measured with ROS34PW2)
+    assert np.allclose(fit[0, :, 0], obs["v_up_mps"], rtol=0.0, atol=1e-6)
     # `airdrop params` lists the node once, under the profile's path
     assert path in comp.index and not any(k.startswith("environment.wind.up_altitudes_m") for k in comp.index)

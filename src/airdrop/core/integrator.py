@@ -8,11 +8,12 @@ Stiffness: a canopy far behind a light payload damps the pitch and yaw rates on 
 far shorter than the descent, which makes explicit steps stability-bound. Hairer's test for
 DOPRI5 (h |lambda| > STIFF_H_LAMBDA in the error-weighted norm on STIFF_STEPS accepted steps not
 interrupted by CALM_STEPS calm ones, Hairer & Wanner, Solving ODEs II, sec. IV.2) then switches to
-the L-stable Rosenbrock method ROS2 until the next discontinuity, where the explicit method
-resumes; it also resumes (for a cooldown of 100, 200, 400 ... steps) when after ROS2_TRIAL_STEPS
-steps the Rosenbrock step is not ROS2_PAYOFF times the explicit one (a Rosenbrock step costs n + 2 =
-15 function evaluations and two linear solves for the 13 states, an explicit one 6). The step-size control and the switch, with their named
-constants, are in :mod:`airdrop.core.stepcontrol`.
+the L-stable Rosenbrock-W method ROS34PW2 (order 3, a Jacobian by forward differences reused over
+JAC_MAX_AGE steps, its own LU; the error norm of :mod:`airdrop.core.flightnorm`) until the next
+discontinuity, where the explicit method resumes; it also resumes (for a cooldown of 100, 200, 400 ...
+steps) when after ROSENBROCK_TRIAL_STEPS steps the Rosenbrock step is not ROSENBROCK_PAYOFF times the
+explicit one. The step-size control and the switch, with their named constants, are in
+:mod:`airdrop.core.stepcontrol`.
 
 Events: known-time discontinuities (timers, end of inflation) are hit exactly by shortening the
 step, whose last stages see the left limit; the derivative is evaluated afresh just past the
@@ -37,6 +38,7 @@ from . import layout as L
 from .aerodynamics import total_alpha_deg
 from .atmosphere import ATM_US76, humidity_fill, us76_fill
 from .dynamics import euler_to_quat, flight_rhs, opening_impulse, quat_to_euler
+from .flightnorm import flight_error_norm
 from .jit import inlined, no_alloc
 from .locate import ROOT_LANDING, ROOT_NONE, find_root, peak_watch, peaks_in_step, sample, scratch, track_peaks
 from .riser import n_state
@@ -52,8 +54,27 @@ from .sequence import (
     shift_centre_of_mass,
     start_fills,
 )
-from .stepcontrol import next_step_size, restart_explicit, switch_state, update_stiffness
-from .steppers import K_END, METHOD_DP5, METHOD_ROS2, N_K, RHS_PER_DP5, RHS_PER_ROS2_STAGES, Step, dp_step, ros2_step
+from .stepcontrol import (
+    STIFF_METHOD,
+    age_jacobian,
+    error_weights,
+    next_step_size,
+    restart_explicit,
+    switch_state,
+    update_stiffness,
+)
+from .steppers import (
+    K_END,
+    METHOD_DP5,
+    N_K,
+    RHS_PER_DP5,
+    RHS_PER_ROS34,
+    Linear,
+    Step,
+    dp_step,
+    jacobian_fd,
+    ros34_step,
+)
 from .terrain import clearance
 
 TINY_STEP = 1e-12  # relative step (to 1 + t) below which the integration has underflowed, s
@@ -290,24 +311,38 @@ def _dp_step(t, y, h, t_end, K, ynew, yt, aux, rtol, atol, model):
     return dp_step(flight_rhs, t, y, h, t_end, K, ynew, yt, aux, rtol, atol, model)
 
 
-@njit(cache=True, error_model="numpy")
-def _ros2_step(t, y, h, t_end, K, ynew, yt, aux, rtol, atol, model, jac):
-    """A ROS2 step of the flight (``steppers.ros2_step`` on ``dynamics.flight_rhs``); its solves allocate."""
-    return ros2_step(flight_rhs, t, y, h, t_end, K, ynew, yt, aux, rtol, atol, model, jac)
+@no_alloc
+def _ros34_step(t, y, h, t_end, K, ynew, yt, aux, rtol, atol, model, lin, sw):
+    """A ROS34PW2 step of the flight (``steppers.ros34_step`` on ``dynamics.flight_rhs``), compiled without
+    numba's runtime, its error in :func:`~airdrop.core.flightnorm.flight_error_norm`. The Jacobian in
+    ``lin.jac`` is reused (a W-method), evaluated afresh by forward differences at (t, y) when
+    ``sw[SW_JAC_AGE]`` < 0; the rigid body's rhs does not read the horizontal position, so its two
+    columns are zero (an elastic riser's does: every column). Returns (error norm, rhs evaluations)."""
+    n_rhs = RHS_PER_ROS34
+    if sw[L.SW_JAC_AGE] < 0.0:
+        j0 = L.Y_DOWN if y.shape[0] == L.N_STATE else 0
+        jacobian_fd(flight_rhs, t, y, K[0], lin.jac, yt, K[1], aux, model, j0)
+        sw[L.SW_JAC_AGE] = 0.0
+        n_rhs += y.shape[0] - j0
+    err = ros34_step(flight_rhs, t, y, h, t_end, K, ynew, yt, aux, rtol, atol, model, lin)
+    if math.isnan(err):
+        return err, n_rhs
+    return flight_error_norm(y, ynew, K[5], rtol, atol, lin.wtol), n_rhs
 
 
 @inlined
-def _trial(method, t, y, h, t_end, K, ynew, yt, aux, rtol, atol, model, jac):
-    """One trial step of the flight: (error norm, stiffness indicator, rhs evaluations). Each method is a
-    kernel of its own, the explicit one without numba's runtime (only ROS2's solves allocate)."""
-    if method == METHOD_ROS2:
-        return _ros2_step(t, y, h, t_end, K, ynew, yt, aux, rtol, atol, model, jac), 0.0, y.shape[0] + RHS_PER_ROS2_STAGES
+def _trial(method, t, y, h, t_end, K, ynew, yt, aux, rtol, atol, model, lin, sw):
+    """One trial step of the flight, DOPRI5 or (``method`` != METHOD_DP5) ROS34PW2, each a kernel of its own
+    without numba's runtime: (error norm, stiffness indicator, rhs evaluations)."""
+    if method != METHOD_DP5:
+        err, n = _ros34_step(t, y, h, t_end, K, ynew, yt, aux, rtol, atol, model, lin, sw)
+        return err, 0.0, n
     err, stiffness = _dp_step(t, y, h, t_end, K, ynew, yt, aux, rtol, atol, model)
     return err, stiffness, RHS_PER_DP5
 
 
 @inlined
-def _advance(t, h, y, K, ynew, yt, aux, aux_new, model, es, sw, opts, jac):
+def _advance(t, h, y, K, ynew, yt, aux, aux_new, model, es, sw, opts, lin):
     """Step from (t, y): trial steps of the method in use (``sw``), each rejected one retried with a smaller
     step, until one is accepted into (``ynew``, ``K``, ``aux_new``). A step ending on a known break samples
     its left limit there; a break nearer than the smallest step is jumped to (the derivative ``K[0]`` and
@@ -326,20 +361,21 @@ def _advance(t, h, y, K, ynew, yt, aux, aux_new, model, es, sw, opts, jac):
                 return Advance(STEP_JUMPED, hh, hit_break, tb, METHOD_DP5, 0.0, 0.0, h, n_rhs + 1, rejected)
             return Advance(L.STATUS_STEP_UNDERFLOW, hh, hit_break, tb, METHOD_DP5, 0.0, 0.0, h, n_rhs, rejected)
         t_end = np.nextafter(tb, -np.inf) if hit_break else t + hh
-        method = METHOD_ROS2 if sw[L.SW_STIFF] != 0.0 else METHOD_DP5
-        err, stiffness, n = _trial(method, t, y, hh, t_end, K, ynew, yt, aux_new, rtol, atol, model, jac)
+        method = STIFF_METHOD if sw[L.SW_STIFF] != 0.0 else METHOD_DP5
+        err, stiffness, n = _trial(method, t, y, hh, t_end, K, ynew, yt, aux_new, rtol, atol, model, lin, sw)
         n_rhs += n
         if err <= 1.0:
             return Advance(STEP_ACCEPTED, hh, hit_break, tb, method, err, stiffness, h, n_rhs, rejected)
         rejected += 1
-        h = next_step_size(hh, err, method == METHOD_ROS2, False, sw)
+        age_jacobian(sw, method, False)
+        h = next_step_size(hh, err, method, False, sw)
         if h < TINY_STEP * (1.0 + t):
             status = L.STATUS_STEP_UNDERFLOW if not math.isnan(err) else L.STATUS_NAN
             return Advance(status, hh, hit_break, tb, method, err, stiffness, h, n_rhs, rejected)
 
 
 @inlined
-def _locate(step, aux_new, g_land_prev, ground, ev_int, es, etol, sc, model, opts, yt, jac, terrain):
+def _locate(step, aux_new, g_land_prev, ground, ev_int, es, etol, sc, model, opts, yt, lin, sw, terrain):
     """The earliest state event (landing, altitude, pitot) or line stretch inside the accepted ``step``; when
     there is one the step is taken again to end exactly there (into ``step.y1``, ``step.K``, ``aux_new``).
     Returns :data:`Located`."""
@@ -358,7 +394,7 @@ def _locate(step, aux_new, g_land_prev, ground, ev_int, es, etol, sc, model, opt
     hr = t_root - t
     if hr > TINY_STEP:
         _, _, n = _trial(step.method, t, y, hr, t + hr, K, ynew, yt, aux_new, opts[L.O_RTOL], opts[L.O_ATOL],
-                         model, jac)
+                         model, lin, sw)
     else:
         ynew[:] = y
         flight_rhs(t, ynew, K[K_END], aux_new, model)
@@ -454,7 +490,8 @@ def _health(y, opts):
 def _next_h(hh, err, stiffness, method, method_option, sw):
     """The step to try after an accepted step ``hh`` of ``method`` (its error norm and stiffness indicator);
     with method auto, Hairer's stiffness test may switch the method (``stepcontrol.update_stiffness``)."""
-    h = next_step_size(hh, err, method == METHOD_ROS2, True, sw)
+    h = next_step_size(hh, err, method, True, sw)
+    age_jacobian(sw, method, True)
     if method_option == 0:
         h = update_stiffness(sw, hh, h, stiffness)
     return h
@@ -597,7 +634,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
     ynew = np.zeros(ny)
     yt = np.zeros(ny)  # a stage's state
     sc = scratch(ny)  # the searches on the dense output
-    jac = np.zeros((ny, ny))
+    lin = Linear(np.zeros((ny, ny)), np.zeros((ny, ny)), np.zeros(ny, dtype=np.int64), error_weights(ny))
     cs_before = model.cs.copy()
     stage_summary = np.zeros(L.N_SUMMARY)
     flight_rhs(t, y, K[0], aux, model)
@@ -631,7 +668,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
         if status >= 0:
             break
         # step
-        adv = _advance(t, h, y, K, ynew, yt, aux, aux_new, model, es, sw, opts, jac)
+        adv = _advance(t, h, y, K, ynew, yt, aux, aux_new, model, es, sw, opts, lin)
         n_rhs += adv.n_rhs
         rejected += adv.rejected
         h = adv.h
@@ -643,7 +680,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
             break
         # state events inside the step: it ends at the earliest
         loc = _locate(Step(t, adv.hh, adv.method, y, K, ynew), aux_new, g_land_prev, ground, ev_int, es, etol, sc,
-                      model, opts, yt, jac, terrain)
+                      model, opts, yt, lin, sw, terrain)
         n_rhs += loc.n_rhs
         shortened = loc.root != ROOT_NONE or loc.chute >= 0
         hit_break = adv.hit_break and not shortened
@@ -663,7 +700,7 @@ def fly(par, n_chutes, ev_int, deploy, release, atm, wmodel, wtab, gtab, mach_ax
         if status >= 0:
             break
         h = _next_h(loc.hh, adv.err, adv.stiffness, adv.method, method_option, sw)
-        if adv.method == METHOD_ROS2:
+        if adv.method != METHOD_DP5:
             stiff_steps += 1
         n_rhs += _past_step_end(t, y, K, aux, model, evrec, loc.chute, hit_break, loc.root >= 0, method_option, sw)
         g_land_prev = clearance(terrain, y, ground)

@@ -482,4 +482,5 @@ SW_H_EXPLICIT = 5  # explicit step size when the switch happened, s
 SW_SEG_N = 6  # Rosenbrock steps since the last pay-off check
 SW_ERR_OLD = 7  # error norm of the last accepted explicit step (PI step control; starts at ERR_OLD_MIN)
 SW_REJECTED = 8  # 1 when the last trial step was rejected
-N_SW = 9
+SW_JAC_AGE = 9  # accepted Rosenbrock steps since the Jacobian in use was evaluated; < 0: evaluate a new one
+N_SW = 10

@@ -221,4 +221,7 @@ def _scenario(name: str, ground: float, release: dict, wind: pd.DataFrame, ratio
         "release": release,
         "parachutes": [c.parachute("main", GUESS_CD, GUESS_MASS_KG / (ratio * GUESS_CD), GUESS_OFFSET_M)],
         "sequence": [{"name": "open", "when": {"time_s": 0}, "deploy": ["main"]}],
+        # an hour under a canopy in sheared wind: the L-stable method throughout takes 7,453 steps where the
+        # explicit one takes 20,261, at the same accuracy (docs/solver.md)
+        "solver": {"method": "rosenbrock"},
     }

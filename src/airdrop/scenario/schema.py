@@ -484,8 +484,9 @@ class Event(Strict):
 
 
 class Solver(Strict):
-    """Integration settings. ``method``: ``auto`` (Dormand-Prince 5(4), switching to the Rosenbrock
-    method ROS2 where the flight is stiff), ``explicit`` or ``rosenbrock``."""
+    """Integration settings. ``method``: ``auto`` (Dormand-Prince 5(4), switching to the L-stable
+    Rosenbrock-W method ROS34PW2 where the flight is stiff), ``explicit`` or ``rosenbrock`` (ROS34PW2
+    throughout: a long steady descent, e.g. a balloon payload under its canopy, at about half the cost)."""
 
     method: Literal["auto", "explicit", "rosenbrock"] = "auto"
     rtol: Annotated[float, Field(gt=0, lt=0.1)] = 1e-6
