@@ -12,8 +12,9 @@ compile a ``no_alloc`` function that allocates or receives a new array, so the c
 IR level), for a function given a compiled function as an argument (a stepper given its right-hand
 side): a caller naming the function (``dp_step(flight_rhs, ...)``) then calls it directly. Passed as a
 value into a separately compiled function, a compiled function is an object address, which numba
-cannot cache. The flight loop's phases that reach numba's runtime (ROS2's solves) are inlined too:
-called as kernels of their own, they would count the references of every array they take, each step.
+cannot cache. The flight loop's phases are inlined too: those that reach numba's runtime (the elastic
+riser's events) would count the references of every array they take, each step, and the step phase
+``_advance``, which no longer does, measured slower as a runtime-free kernel of its own (docs/solver.md).
 """
 
 from numba import njit

@@ -4,8 +4,10 @@ The step ratio after a step is SAFETY err^(-1/(q+1)) clipped to [MIN_FACTOR, MAX
 order of the embedded error estimate (Hairer, Norsett & Wanner, Solving ODEs I, sec. II.4; the
 constants named as in scipy's ``integrate/_ivp/rk.py``); after an accepted explicit step the PI ratio
 SAFETY err^-(1/5 - 0.75 beta) err_prev^beta (PI_BETA), and no growth right after a rejection. Method ``auto`` starts explicit (DOPRI5)
-and switches to the Rosenbrock method ROS2 on Hairer's stiffness test (Solving ODEs II, sec. IV.2),
-keeping it only while it pays; the switch state is the ``sw`` row (``layout.SW_*``).
+and switches to the Rosenbrock-W method ROS34PW2 (STIFF_METHOD) on Hairer's stiffness test (Solving ODEs
+II, sec. IV.2), keeping it only while it pays; the switch state is the ``sw`` row (``layout.SW_*``), which
+also holds the age of the Jacobian ROS34PW2 reuses. ROS2's exponent stays for ``steppers.ROS2``, which the
+flight no longer uses.
 """
 
 from __future__ import annotations
@@ -91,7 +93,7 @@ def next_step_size(hh, err, method, accepted, sw):
 
 @no_alloc
 def update_stiffness(sw, hh, h, stiffness):
-    """Method auto: Hairer's DOPRI5 stiffness counters switch to ROS2 after STIFF_STEPS stiff-looking
+    """Method auto: Hairer's DOPRI5 stiffness counters switch to STIFF_METHOD after STIFF_STEPS stiff-looking
     steps not interrupted by CALM_STEPS calm ones; every ROSENBROCK_TRIAL_STEPS Rosenbrock steps the switch is
     kept only while it pays (step >= ROSENBROCK_PAYOFF times the explicit one), else the explicit method resumes
     for a cooldown that doubles each time. Updates ``sw`` (``layout.SW_*``); returns the next step size."""
