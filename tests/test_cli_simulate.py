@@ -1,12 +1,16 @@
 """The simulate/validate/schema commands: output contract, refusal to overwrite, and bad input
-(short message naming the problem, exit code 2, never a traceback)."""
+(short message naming the problem, exit code 2, never a traceback).
+
+Most commands run in this process (``run_cli``: the entry point's own exit-code mapping); a few run
+the real entry point in a subprocess (``run_process``): the default scenario's contract, a usage
+error, a bad file and a flight that fails, so exit codes 0, 2 and 1 are checked across the process boundary."""
 
 import json
 
 import pandas as pd
 import pytest
 import yaml
-from conftest import reference_drop, run_cli, write_yaml
+from conftest import reference_drop, run_cli, run_process, write_yaml
 
 TRAJ = ["time_s", "north_m", "east_m", "altitude_m", "v_north_mps", "v_east_mps", "v_up_mps", "airspeed_mps", "mach",
         "qbar_pa", "alpha_deg", "pitch_deg", "yaw_deg", "roll_deg", "mass_kg", "force_n", "accel_axial_mps2", "accel_mps2",
@@ -15,7 +19,7 @@ TRAJ = ["time_s", "north_m", "east_m", "altitude_m", "v_north_mps", "v_east_mps"
 
 def test_simulate_default_scenario_contract(tmp_path):
     out = tmp_path / "run"
-    r = run_cli("simulate", "--out", out, "--plots")
+    r = run_process("simulate", "--out", out, "--plots")
     assert r.returncode == 0, r.stderr
     df = pd.read_parquet(out / "trajectory.parquet")
     assert list(df.columns) == TRAJ
@@ -86,7 +90,7 @@ def test_bad_scenarios_exit_2_with_a_named_message(tmp_path, name, mutate, needl
 def test_yaml_syntax_error_names_the_line(tmp_path):
     p = tmp_path / "broken.yaml"
     p.write_text("name: x\nvehicle:\n  mass_kg: 10\n  inertia_kgm2: [1, 2\nrelease: {}\n")
-    r = run_cli("validate", p)
+    r = run_process("validate", p)
     assert r.returncode == 2 and "line" in r.stderr and "Traceback" not in r.stderr
 
 
@@ -130,7 +134,7 @@ def test_schema_and_params(tmp_path):
 
 def test_flight_that_does_not_land_exits_1_with_its_reason(tmp_path):
     scen = write_yaml(tmp_path / "s.yaml", reference_drop(**{"solver.max_steps": 20}))
-    r = run_cli("simulate", scen, "--out", tmp_path / "o")
+    r = run_process("simulate", scen, "--out", tmp_path / "o")
     assert r.returncode == 1 and "step cap" in r.stderr
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert s["status"] == "failed" and "step cap" in s["reason"]
@@ -138,6 +142,6 @@ def test_flight_that_does_not_land_exits_1_with_its_reason(tmp_path):
 
 @pytest.mark.parametrize("args", [["bogus"], ["simulate", "--bogus"], ["montecarlo", "-n", "abc", "--out", "x"]])
 def test_usage_errors_exit_2_with_clicks_message(args, tmp_path):
-    r = run_cli(*args, cwd=tmp_path)
+    r = run_process(*args, cwd=tmp_path)
     assert r.returncode == 2, r.stderr
     assert "Error:" in r.stderr and "internal error" not in r.stderr and "Traceback" not in r.stderr

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from conftest import run_cli
 from pandas.testing import assert_frame_equal
 
 from airdrop.core import layout as L
@@ -268,10 +269,10 @@ def test_bad_dispersion_exits_2_before_running(tmp_path, dispersions, message):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump(data))
     out = tmp_path / "out"
-    r = cli("montecarlo", bad, "-n", 5, "--out", out)
+    r = run_cli("montecarlo", bad, "-n", 5, "--out", out)
     assert r.returncode == 2 and message in r.stderr, r.stderr
     assert not out.exists()
-    r = cli("validate", bad)
+    r = run_cli("validate", bad)
     assert r.returncode == 2 and message in r.stderr
 
 
