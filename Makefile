@@ -27,9 +27,12 @@ demo: install
 	$(BIN)/airdrop simulate --out results/demo --overwrite --plots
 	@echo "Results are in results/demo (trajectory.parquet, summary.json, *.png)"
 
+# two pytest-xdist workers (the CI machine's two cores); the tests that share an expensive module fixture
+# run on one worker (tests/conftest.py); --durations lists the slowest tests. Tiers and times: docs/development.md
+PYTEST_WORKERS ?= 2
 test: install
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup --durations=25
 
 # The documentation site into site/; --strict makes every warning (a broken link, a missing docstring
 # reference) an error. The references are generated from the code at build time (docs/gen_reference.py).
@@ -43,7 +46,7 @@ docs: $(DOCS_STAMP)
 
 # the edit loop: every test but the slow ones (CLI subprocess runs, long flights); CI runs `make test`
 test-fast: install
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -m "not slow" -n $(PYTEST_WORKERS) --dist loadgroup
 
 # ruff (pyflakes, pycodestyle, bugbear, imports) and the import-linter layer contracts in pyproject.toml
 lint: $(STAMP)
