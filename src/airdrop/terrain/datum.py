@@ -21,7 +21,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import RegularGridInterpolator
 
 from ..errors import InputError
 from .dem import Dem, read_dem
@@ -38,6 +37,8 @@ def undulation_from_grid(grid: Dem, lat_deg: np.ndarray, lon_deg: np.ndarray) ->
     inside = ((lat >= grid.lat_deg[0]) & (lat <= grid.lat_deg[-1]) & (lon <= grid.lon_deg[-1]))
     if not np.all(inside):
         raise InputError(f"{grid.path}: the geoid grid ({grid.extent()}) does not cover the DEM")
+    from scipy.interpolate import RegularGridInterpolator  # here: scipy.interpolate costs every command ~0.2 s
+
     f = RegularGridInterpolator((grid.lat_deg, grid.lon_deg), grid.height_m, method="linear")
     return f(np.column_stack([lat.ravel(), lon.ravel()])).reshape(lat.shape)
 
