@@ -15,7 +15,7 @@ from typing import List, Optional
 import typer
 
 from .cli_common import (
-    Backend,
+    BackendOpt,
     Centre,
     ExportFormat,
     ImportKind,
@@ -29,6 +29,7 @@ from .cli_common import (
     Quiet,
     Sampler,
     ScenarioArg,
+    Scheduler,
     Seed,
     Sets,
     Sigmas,
@@ -264,10 +265,8 @@ def montecarlo(
     seed: Seed = 0,
     jobs: Jobs = 1,
     out: Out = ...,
-    backend: Backend = typer.Option("threads", "--backend", help="threads (this process; the default), loky (local "
-                                    "processes) or dask (distributed; airdrop[dask]). The samples do not depend on it."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDR", help="Dask scheduler address, e.g. tcp://host:8786 "
-                                            "(default with --backend dask: a local cluster of --jobs workers)."),
+    backend: BackendOpt = "threads",
+    scheduler: Scheduler = None,
     resume: bool = typer.Option(False, "--resume", help="Complete an interrupted run in --out, keeping its finished chunks."),
     keep_chunks: bool = typer.Option(False, "--keep-chunks", help="Keep --out/chunks after the run (by default they are "
                                      "removed once samples.parquet holds them)."),
@@ -357,12 +356,8 @@ def diagnose(
                                                "for each of the K most probable other candidates (default 3); a "
                                                "larger K searches wider and costs more fits."),
     jobs: Jobs = -1,
-    backend: Backend = typer.Option("threads", "--backend", help="Where the flights are flown: threads (this process; "
-                                    "the default), loky (local processes) or dask (a cluster: --scheduler). The "
-                                    "answer is the same on every backend."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDR", help="Dask scheduler address, e.g. "
-                                            "tcp://host:8786 (default with --backend dask: a local cluster of --jobs "
-                                            "workers)."),
+    backend: BackendOpt = "threads",
+    scheduler: Scheduler = None,
     plots: Plots = False,
     overwrite: Overwrite = False,
     quiet: Quiet = False,

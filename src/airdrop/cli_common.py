@@ -64,6 +64,12 @@ Solver = Annotated[Optional[SolverMethod], typer.Option(
 Seed = Annotated[int, typer.Option(
     "--seed", metavar="INT", help="Run seed; sample i depends on (seed, i) only.")]
 Jobs = Annotated[int, typer.Option("--jobs", "-j", metavar="N", help="Local workers (-1: all cores).")]
+BackendOpt = Annotated[Backend, typer.Option(
+    "--backend", help="Where the flights are flown: threads (this process; the default), loky (local processes) or "
+    "dask (a cluster, airdrop[dask]: --scheduler). The results do not depend on it.")]
+Scheduler = Annotated[Optional[str], typer.Option(
+    "--scheduler", metavar="ADDR", show_default=False,
+    help="Dask scheduler address, e.g. tcp://host:8786 (default with --backend dask: a local cluster of --jobs workers).")]
 Sigmas = Annotated[Optional[List[str]], typer.Option(
     "--sigma", metavar="CHANNEL=VALUE",
     help="Known noise of a channel: CHANNEL=VALUE in its units (repeatable; default: estimated from the residuals).")]
