@@ -1,4 +1,4 @@
-"""Opening netCDF files, for every reader of them (ERA5, DEMs): netCDF3 through scipy, netCDF4/HDF5
+"""Opening and unpacking netCDF files, for every reader of them (ERA5, DEMs): netCDF3 through scipy, netCDF4/HDF5
 through h5py (the ``era5`` extra), with the same messages for a missing library or a damaged file."""
 
 from __future__ import annotations
@@ -42,3 +42,33 @@ def h5_attr(obj, name: str, default=None):
     if isinstance(v, np.ndarray) and v.size == 1:
         return v.item()
     return v
+
+
+def unpack(raw: np.ndarray, scale, offset, fills) -> np.ndarray:
+    """CF packed values as floats: ``raw * scale_factor + add_offset``, NaN where ``raw`` is one of
+    ``fills`` (``_FillValue``, ``missing_value``; None or non-finite entries ignored)."""
+    val = np.asarray(raw).astype(float) * float(np.ravel(scale)[0]) + float(np.ravel(offset)[0])
+    for f in fills:
+        if f is None:
+            continue
+        f = float(np.ravel(f)[0])
+        if np.isfinite(f):
+            val[raw == f] = np.nan
+    return val
+
+
+def nc3_unpacked(var) -> np.ndarray:
+    """A scipy netCDF3 variable's values unpacked (see :func:`unpack`)."""
+    return unpack(np.array(var[:]), getattr(var, "scale_factor", 1.0), getattr(var, "add_offset", 0.0),
+                  [getattr(var, a, None) for a in ("_FillValue", "missing_value")])
+
+
+def h5_unpacked(var) -> np.ndarray:
+    """An HDF5 (netCDF4) dataset's values unpacked (see :func:`unpack`)."""
+    return unpack(np.asarray(var[()]), h5_attr(var, "scale_factor", 1.0), h5_attr(var, "add_offset", 0.0),
+                  [h5_attr(var, a) for a in ("_FillValue", "missing_value")])
+
+
+def h5_dims(f, var) -> tuple[str, ...]:
+    """The dimension names of a netCDF4 variable (its HDF5 dimension scales; () when it has none)."""
+    return tuple(f[ref[0]].name.lstrip("/") for ref in var.attrs.get("DIMENSION_LIST", []))

@@ -42,7 +42,7 @@ import numpy as np
 import pandas as pd
 
 from .._netcdf import h5_attr as _attr
-from .._netcdf import open_nc3, open_nc4
+from .._netcdf import h5_dims, h5_unpacked, nc3_unpacked, open_nc3, open_nc4
 from ..core.humidity import vapour_pressure_from_era5_rh, vapour_pressure_from_specific_humidity
 from ..errors import InputError
 from . import common as c
@@ -128,13 +128,7 @@ def _check_dims(path: Path, name: str, dims: tuple, tname: str, lname: str) -> t
 def _nc3_values(path: Path, var, name: str, tname: str, lname: str) -> np.ndarray:
     """One netCDF3 variable unpacked (scale_factor, add_offset; fill -> NaN) as (time, level, lat, lon)."""
     order = _check_dims(path, name, tuple(var.dimensions), tname, lname)
-    raw = np.array(var[:])
-    scale, offset = float(getattr(var, "scale_factor", 1.0)), float(getattr(var, "add_offset", 0.0))
-    val = raw.astype(float) * scale + offset
-    for att in ("_FillValue", "missing_value"):
-        if hasattr(var, att):
-            val[raw == getattr(var, att)] = np.nan
-    return np.transpose(val, order)
+    return np.transpose(nc3_unpacked(var), order)
 
 
 def _read_nc3(path: Path) -> Era5Field:
@@ -161,19 +155,14 @@ def _read_nc3(path: Path) -> Era5Field:
 
 
 def _nc4_values(path: Path, f, name: str, tname: str, lname: str) -> np.ndarray:
-    """One netCDF4/HDF5 variable unpacked (scale_factor, add_offset; fill -> NaN) as (time, level, lat,
+    """One netCDF4/HDF5 variable unpacked (scale_factor, add_offset; _FillValue, missing_value -> NaN) as (time, level, lat,
     lon); a size-1 extra axis (``number``) is dropped, a longer one refused."""
     var = f[name]
-    dims = [f[ref[0]].name.lstrip("/") for ref in var.attrs.get("DIMENSION_LIST", [])]
+    dims = h5_dims(f, var)
     if not dims:  # no dimension scales: assume the CDS order
-        dims = [tname, lname, "latitude", "longitude"] if var.ndim == 4 else []
-    order = _check_dims(path, name, tuple(dims), tname, lname)
-    raw = np.asarray(var[()], float)
-    scale, offset = float(_attr(var, "scale_factor", 1.0)), float(_attr(var, "add_offset", 0.0))
-    fill = _attr(var, "_FillValue")
-    val = raw * scale + offset
-    if fill is not None and np.isfinite(float(fill)):
-        val[raw == float(fill)] = np.nan
+        dims = (tname, lname, "latitude", "longitude") if var.ndim == 4 else ()
+    order = _check_dims(path, name, dims, tname, lname)
+    val = h5_unpacked(var)
     extra = [i for i in range(val.ndim) if i not in order]
     if any(val.shape[i] != 1 for i in extra):
         raise InputError(f"{path}: {name} has more than one {', '.join(dims[i] for i in extra)} "

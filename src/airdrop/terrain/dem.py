@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._netcdf import h5_attr, open_nc3, open_nc4
+from .._netcdf import h5_dims, h5_unpacked, nc3_unpacked, open_nc3, open_nc4
 from ..errors import InputError
 
 LAT_NAMES = ("lat", "latitude", "y")
@@ -121,14 +121,6 @@ def _finish(path: Path, lat, lon, h, fmt: str, variable: str) -> Dem:
     return Dem(path, np.ascontiguousarray(lat), np.ascontiguousarray(lon), np.ascontiguousarray(h), fmt, variable)
 
 
-def _unpack(raw: np.ndarray, scale, offset, fills) -> np.ndarray:
-    val = raw.astype(float) * float(scale) + float(offset)
-    for f in fills:
-        if f is not None and np.isfinite(float(f)):
-            val[raw == f] = np.nan
-    return val
-
-
 def _pick(path: Path, names, available, what: str) -> str:
     low = {n.lower(): n for n in available}
     for n in names:
@@ -160,9 +152,7 @@ def _read_nc3(path: Path) -> Dem:
         lon = _pick(path, LON_NAMES, names, "longitude")
         hv = _height_name(path, {n: tuple(f.variables[n].dimensions) for n in names}, lat, lon)
         var = f.variables[hv]
-        raw = np.array(var[:])
-        h = _unpack(raw, getattr(var, "scale_factor", 1.0), getattr(var, "add_offset", 0.0),
-                    [getattr(var, a, None) for a in ("_FillValue", "missing_value")])
+        h = nc3_unpacked(var)
         if tuple(var.dimensions) == (lon, lat):
             h = h.T
         la, lo = np.array(f.variables[lat][:], float), np.array(f.variables[lon][:], float)
@@ -181,15 +171,9 @@ def _read_nc4(path: Path) -> Dem:
         names = {k for k in f.keys() if isinstance(f[k], h5py.Dataset)}
         lat = _pick(path, LAT_NAMES, names, "latitude")
         lon = _pick(path, LON_NAMES, names, "longitude")
-        dims_of = {}
-        for n in names:
-            refs = f[n].attrs.get("DIMENSION_LIST", [])
-            dims_of[n] = tuple(f[r[0]].name.lstrip("/") for r in refs)
+        dims_of = {n: h5_dims(f, f[n]) for n in names}
         hv = _height_name(path, dims_of, lat, lon)
-        var = f[hv]
-        raw = np.asarray(var[()])
-        h = _unpack(raw, h5_attr(var, "scale_factor", 1.0), h5_attr(var, "add_offset", 0.0),
-                    [h5_attr(var, a) for a in ("_FillValue", "missing_value")])
+        h = h5_unpacked(f[hv])
         if dims_of[hv] == (lon, lat):
             h = h.T
         la, lo = np.asarray(f[lat][()], float), np.asarray(f[lon][()], float)
