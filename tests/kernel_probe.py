@@ -1,4 +1,5 @@
-"""Test helper: evaluate the compiled right-hand side at a chosen state, with every canopy open.
+"""Test helper: the kernel's arrays and model tuple of a compiled scenario, and the compiled right-hand
+side evaluated at a chosen state with every canopy open.
 
 The state is built from NED quantities with scipy's rotations, so the tests' truth does not reuse
 the kernel's attitude code.
@@ -29,23 +30,32 @@ def state(alt_m, v_ned, rates_rad_s, yaw_deg, pitch_deg, roll_deg=0.0):
     return y
 
 
-def kernel_arrays(comp, p=None):
-    """(par, chutes, cs with every canopy open, rt, atm) as the flight loop prepares them."""
+def kernel_arrays(comp, p=None, canopies_open=True):
+    """(par, chutes, cs, rt, atm) as the flight loop prepares them: every canopy open and fully inflated
+    (``canopies_open``), or none deployed (the state at release)."""
     par = comp.p if p is None else p
     nc = comp.n_chutes
     c0 = L.chute_base(0)
     chutes = par[c0:c0 + nc * L.N_CHUTE].copy().reshape((nc, L.N_CHUTE))
     cs = np.zeros((nc, L.N_CS))
-    cs[:, L.CS_DEPLOYED] = 1.0
-    cs[:, L.CS_FROM] = cs[:, L.CS_TO] = 1.0
-    cs[:, L.CS_T0] = -100.0
     cs[:, L.CS_TSEP] = np.nan
+    if canopies_open:
+        cs[:, L.CS_DEPLOYED] = 1.0
+        cs[:, L.CS_FROM] = cs[:, L.CS_TO] = 1.0
+        cs[:, L.CS_T0] = -100.0
     rt = np.array([par[L.G_MASS], par[L.G_IXX], par[L.G_IYY], par[L.G_IZZ], 0.0])
     atm = comp.atm.copy()
     if atm[0] == ATM_US76:
         us76_fill(atm, par[L.G_TEMP_OFFSET])
     humidity_fill(atm, par[L.G_HUMIDITY_RH], par[L.G_HUMIDITY_SCALE])
     return par, chutes, cs, rt, atm
+
+
+def flight_model(comp, p=None, canopies_open=True):
+    """The kernel's model tuple (``layout.FlightModel``) of :func:`kernel_arrays`."""
+    par, chutes, cs, rt, atm = kernel_arrays(comp, p, canopies_open)
+    return L.FlightModel(par, chutes, cs, rt, atm, comp.wmodel, comp.wtab, comp.gtab, comp.mach_axis, comp.alpha_axis,
+                         comp.aero_coef)
 
 
 def evaluate(comp, y, t=0.0, p=None, gtab=None, rt=None, chutes=None):

@@ -15,11 +15,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from kernel_probe import flight_model
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
 from airdrop.core import layout as L
-from airdrop.core.atmosphere import ATM_US76, humidity_fill, us76_fill
 from airdrop.core.dynamics import flight_rhs as eval_rhs
 from airdrop.core.integrator import _fire_due_events, initial_state
 from airdrop.core.sequence import arm, due_event, event_function, next_break
@@ -48,20 +48,9 @@ class _Model:
 
     def __init__(self, comp, p=None):
         par = comp.p.copy() if p is None else np.ascontiguousarray(p, dtype=float)
-        n = comp.n_chutes
-        c0 = L.chute_base(0)
-        chutes = par[c0:c0 + n * L.N_CHUTE].copy().reshape((n, L.N_CHUTE))
-        assert not np.any(chutes[:, L.C_RISER] == L.RISER_ELASTIC), "reference: rigid risers only"
-        cs = np.zeros((n, L.N_CS))
-        cs[:, L.CS_TSEP] = np.nan
-        rt = np.array([par[L.G_MASS], par[L.G_IXX], par[L.G_IYY], par[L.G_IZZ], 0.0])
-        atm = comp.atm.copy()
-        if atm[0] == ATM_US76:
-            us76_fill(atm, par[L.G_TEMP_OFFSET])
-        humidity_fill(atm, par[L.G_HUMIDITY_RH], par[L.G_HUMIDITY_SCALE])
-        self.par, self.chutes, self.cs, self.rt = par, chutes, cs, rt
-        self.model = L.FlightModel(par, chutes, cs, rt, atm, comp.wmodel, comp.wtab, comp.gtab, comp.mach_axis,
-                                   comp.alpha_axis, comp.aero_coef)
+        self.model = flight_model(comp, par, canopies_open=False)  # the state at release: nothing deployed
+        self.par, self.chutes, self.cs, self.rt = self.model.par, self.model.chutes, self.model.cs, self.model.rt
+        assert not np.any(self.chutes[:, L.C_RISER] == L.RISER_ELASTIC), "reference: rigid risers only"
         self.dy = np.zeros(L.N_STATE)
         self.aux = np.zeros(L.N_AUX)
         self.n_rhs = 0
