@@ -44,6 +44,17 @@ def h5_attr(obj, name: str, default=None):
     return v
 
 
+def pick_variable(path: Path, candidates, available, what: str, expected: str) -> str:
+    """The file's name of the first of ``candidates`` it holds (case-insensitive); InputError naming what
+    was looked for and what the file has."""
+    low = {n.lower(): n for n in available}
+    for n in candidates:
+        if n.lower() in low:
+            return low[n.lower()]
+    raise InputError(f"{path}: no {what} variable (looked for {', '.join(candidates)}; the file has "
+                     f"{', '.join(sorted(available)) or 'none'}): expected {expected}")
+
+
 def unpack(raw: np.ndarray, scale, offset, fills) -> np.ndarray:
     """CF packed values as floats: ``raw * scale_factor + add_offset``, NaN where ``raw`` is one of
     ``fills`` (``_FillValue``, ``missing_value``; None or non-finite entries ignored)."""

@@ -42,7 +42,7 @@ import numpy as np
 import pandas as pd
 
 from .._netcdf import h5_attr as _attr
-from .._netcdf import h5_dims, h5_unpacked, nc3_unpacked, open_nc3, open_nc4
+from .._netcdf import h5_dims, h5_unpacked, nc3_unpacked, open_nc3, open_nc4, pick_variable
 from ..core.humidity import vapour_pressure_from_era5_rh, vapour_pressure_from_specific_humidity
 from ..errors import InputError
 from . import common as c
@@ -104,13 +104,6 @@ def _time_to_epoch_s(path: Path, values: np.ndarray, units: str) -> np.ndarray:
     return np.asarray(values, float) * scale + (origin - EPOCH).total_seconds()
 
 
-def _first(names, available, path: Path, what: str) -> str:
-    hit = next((n for n in names if n in available), None)
-    if hit is None:
-        raise InputError(f"{path}: no {what} variable ({' or '.join(names)}): expected {EXPECTED}")
-    return hit
-
-
 def _to_read(available) -> tuple[str, ...]:
     """The required variables and the optional ones the file has."""
     return VARS + tuple(o for o in OPTIONAL if o in available)
@@ -135,8 +128,8 @@ def _read_nc3(path: Path) -> Era5Field:
     f = open_nc3(path, EXPECTED)
     try:
         names = set(f.variables)
-        tname = _first(TIME_NAMES, names, path, "time")
-        lname = _first(LEVEL_NAMES, names, path, "pressure-level")
+        tname = pick_variable(path, TIME_NAMES, names, "time", EXPECTED)
+        lname = pick_variable(path, LEVEL_NAMES, names, "pressure-level", EXPECTED)
         missing = [k for k in VARS + ("latitude", "longitude") if k not in names]
         if missing:
             raise InputError(f"{path}: no variable(s) {', '.join(missing)}: expected {EXPECTED}")
@@ -174,8 +167,8 @@ def _read_nc4(path: Path) -> Era5Field:
     f = open_nc4(path, EXPECTED)
     try:
         names = set(f.keys())
-        tname = _first(TIME_NAMES, names, path, "time")
-        lname = _first(LEVEL_NAMES, names, path, "pressure-level")
+        tname = pick_variable(path, TIME_NAMES, names, "time", EXPECTED)
+        lname = pick_variable(path, LEVEL_NAMES, names, "pressure-level", EXPECTED)
         missing = [k for k in VARS + ("latitude", "longitude") if k not in names]
         if missing:
             raise InputError(f"{path}: no variable(s) {', '.join(missing)}: expected {EXPECTED}")
@@ -206,8 +199,8 @@ def _read_grib(path: Path) -> Era5Field:
         ds = xr.open_dataset(path, engine="cfgrib")
     except Exception as exc:  # noqa: BLE001  cfgrib raises many types
         raise InputError(f"{path}: unreadable GRIB ({exc.__class__.__name__}: {str(exc)[:120]})") from None
-    tname = _first(TIME_NAMES, set(ds.variables), path, "time")
-    lname = _first(LEVEL_NAMES, set(ds.variables), path, "pressure-level")
+    tname = pick_variable(path, TIME_NAMES, set(ds.variables), "time", EXPECTED)
+    lname = pick_variable(path, LEVEL_NAMES, set(ds.variables), "pressure-level", EXPECTED)
     ts = (np.atleast_1d(ds[tname].values).astype("datetime64[ns]").astype(np.int64) / 1e9).astype(float)
     fld = Era5Field(path, "GRIB", ts, np.atleast_1d(ds[lname].values).astype(float),
                     ds["latitude"].values.astype(float), ds["longitude"].values.astype(float))

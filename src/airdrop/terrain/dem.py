@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._netcdf import h5_dims, h5_unpacked, nc3_unpacked, open_nc3, open_nc4
+from .._netcdf import h5_dims, h5_unpacked, nc3_unpacked, open_nc3, open_nc4, pick_variable
 from ..errors import InputError
 
 LAT_NAMES = ("lat", "latitude", "y")
@@ -121,15 +121,6 @@ def _finish(path: Path, lat, lon, h, fmt: str, variable: str) -> Dem:
     return Dem(path, np.ascontiguousarray(lat), np.ascontiguousarray(lon), np.ascontiguousarray(h), fmt, variable)
 
 
-def _pick(path: Path, names, available, what: str) -> str:
-    low = {n.lower(): n for n in available}
-    for n in names:
-        if n.lower() in low:
-            return low[n.lower()]
-    raise InputError(f"{path}: no {what} variable (looked for {', '.join(names)}; the file has "
-                     f"{', '.join(sorted(available)) or 'none'}): expected {EXPECTED}")
-
-
 def _height_name(path: Path, dims_of: dict, lat: str, lon: str) -> str:
     """The 2-D variable on (lat, lon): a known name first, else the only one."""
     on_grid = [n for n, d in dims_of.items() if set(d) == {lat, lon} and len(d) == 2]
@@ -148,8 +139,8 @@ def _read_nc3(path: Path) -> Dem:
     f = open_nc3(path, EXPECTED)
     try:
         names = set(f.variables)
-        lat = _pick(path, LAT_NAMES, names, "latitude")
-        lon = _pick(path, LON_NAMES, names, "longitude")
+        lat = pick_variable(path, LAT_NAMES, names, "latitude", EXPECTED)
+        lon = pick_variable(path, LON_NAMES, names, "longitude", EXPECTED)
         hv = _height_name(path, {n: tuple(f.variables[n].dimensions) for n in names}, lat, lon)
         var = f.variables[hv]
         h = nc3_unpacked(var)
@@ -169,8 +160,8 @@ def _read_nc4(path: Path) -> Dem:
     f = open_nc4(path, EXPECTED)
     try:
         names = {k for k in f.keys() if isinstance(f[k], h5py.Dataset)}
-        lat = _pick(path, LAT_NAMES, names, "latitude")
-        lon = _pick(path, LON_NAMES, names, "longitude")
+        lat = pick_variable(path, LAT_NAMES, names, "latitude", EXPECTED)
+        lon = pick_variable(path, LON_NAMES, names, "longitude", EXPECTED)
         dims_of = {n: h5_dims(f, f[n]) for n in names}
         hv = _height_name(path, dims_of, lat, lon)
         h = h5_unpacked(f[hv])
