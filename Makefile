@@ -46,7 +46,7 @@ docs: $(DOCS_STAMP)
 
 # the edit loop: every test but the slow ones (CLI subprocess runs, long flights); CI runs `make test`
 test-fast: install
-	$(BIN)/python -m pytest -q -m "not slow" -n $(PYTEST_WORKERS) --dist loadgroup
+	$(BIN)/python -m pytest -q -m "not slow" -n $(PYTEST_WORKERS) --dist loadgroup --durations=10
 
 # ruff (pyflakes, pycodestyle, bugbear, imports) and the import-linter layer contracts in pyproject.toml
 lint: $(STAMP)

@@ -93,9 +93,12 @@ def run_cli(*args, cwd=None, timeout=300):
 
 
 # Tests that take seconds each on the CI machine (2 cores) besides the CLI runs: the diagnoses (fits of
-# many flights), process pools, subprocesses and long fits
-SLOW_MODULES = ("tests/test_diagnose.py", "tests/validation/test_diagnose_dropsonde.py")
+# many flights), process pools, subprocesses (the README's shell blocks too), long fits and the DOP853
+# references of the long balloon descents
+SLOW_MODULES = ("tests/test_diagnose.py", "tests/validation/test_diagnose_dropsonde.py", "tests/test_readme.py")
 SLOW_TESTS = (
+    "tests/test_reference_accuracy.py::test_balloon_descent_matches_dop853_reference",
+    "tests/test_shared_files.py::test_every_command_output_is_readable_by_the_group",
     "tests/test_api.py::test_diagnose_api_writes_what_it_returns",
     "tests/test_api.py::test_command_modules_stay_callable_in_any_import_order",
     "tests/test_design_loads.py::test_montecarlo_design_loads_from_the_table",
