@@ -1,5 +1,6 @@
-"""Opening and unpacking netCDF files, for every reader of them (ERA5, DEMs): netCDF3 through scipy, netCDF4/HDF5
-through h5py (the ``era5`` extra), with the same messages for a missing library or a damaged file."""
+"""Opening and unpacking netCDF files, for every reader of them (ERA5, DEMs): netCDF3 through scipy,
+netCDF4/HDF5 through h5py (the ``era5`` extra), with the same messages for a missing library or a damaged
+file, one variable lookup and one CF unpacking."""
 
 from __future__ import annotations
 

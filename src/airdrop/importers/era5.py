@@ -148,8 +148,8 @@ def _read_nc3(path: Path) -> Era5Field:
 
 
 def _nc4_values(path: Path, f, name: str, tname: str, lname: str) -> np.ndarray:
-    """One netCDF4/HDF5 variable unpacked (scale_factor, add_offset; _FillValue, missing_value -> NaN) as (time, level, lat,
-    lon); a size-1 extra axis (``number``) is dropped, a longer one refused."""
+    """One netCDF4/HDF5 variable unpacked (scale_factor, add_offset; _FillValue, missing_value -> NaN) as
+    (time, level, lat, lon); a size-1 extra axis (``number``) is dropped, a longer one refused."""
     var = f[name]
     dims = h5_dims(f, var)
     if not dims:  # no dimension scales: assume the CDS order

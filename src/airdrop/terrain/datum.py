@@ -37,7 +37,7 @@ def undulation_from_grid(grid: Dem, lat_deg: np.ndarray, lon_deg: np.ndarray) ->
     inside = ((lat >= grid.lat_deg[0]) & (lat <= grid.lat_deg[-1]) & (lon <= grid.lon_deg[-1]))
     if not np.all(inside):
         raise InputError(f"{grid.path}: the geoid grid ({grid.extent()}) does not cover the DEM")
-    from scipy.interpolate import RegularGridInterpolator  # here: scipy.interpolate costs every command ~0.2 s
+    from scipy.interpolate import RegularGridInterpolator  # here: at import it cost every command ~0.15 s CPU
 
     f = RegularGridInterpolator((grid.lat_deg, grid.lon_deg), grid.height_m, method="linear")
     return f(np.column_stack([lat.ravel(), lon.ravel()])).reshape(lat.shape)
