@@ -42,7 +42,7 @@ import numpy as np
 import pandas as pd
 
 from .._netcdf import h5_attr as _attr
-from .._netcdf import open_nc3, open_nc4
+from .._netcdf import h5_dims, h5_unpacked, nc3_unpacked, open_nc3, open_nc4, pick_variable
 from ..core.humidity import vapour_pressure_from_era5_rh, vapour_pressure_from_specific_humidity
 from ..errors import InputError
 from . import common as c
@@ -104,13 +104,6 @@ def _time_to_epoch_s(path: Path, values: np.ndarray, units: str) -> np.ndarray:
     return np.asarray(values, float) * scale + (origin - EPOCH).total_seconds()
 
 
-def _first(names, available, path: Path, what: str) -> str:
-    hit = next((n for n in names if n in available), None)
-    if hit is None:
-        raise InputError(f"{path}: no {what} variable ({' or '.join(names)}): expected {EXPECTED}")
-    return hit
-
-
 def _to_read(available) -> tuple[str, ...]:
     """The required variables and the optional ones the file has."""
     return VARS + tuple(o for o in OPTIONAL if o in available)
@@ -128,21 +121,15 @@ def _check_dims(path: Path, name: str, dims: tuple, tname: str, lname: str) -> t
 def _nc3_values(path: Path, var, name: str, tname: str, lname: str) -> np.ndarray:
     """One netCDF3 variable unpacked (scale_factor, add_offset; fill -> NaN) as (time, level, lat, lon)."""
     order = _check_dims(path, name, tuple(var.dimensions), tname, lname)
-    raw = np.array(var[:])
-    scale, offset = float(getattr(var, "scale_factor", 1.0)), float(getattr(var, "add_offset", 0.0))
-    val = raw.astype(float) * scale + offset
-    for att in ("_FillValue", "missing_value"):
-        if hasattr(var, att):
-            val[raw == getattr(var, att)] = np.nan
-    return np.transpose(val, order)
+    return np.transpose(nc3_unpacked(var), order)
 
 
 def _read_nc3(path: Path) -> Era5Field:
     f = open_nc3(path, EXPECTED)
     try:
         names = set(f.variables)
-        tname = _first(TIME_NAMES, names, path, "time")
-        lname = _first(LEVEL_NAMES, names, path, "pressure-level")
+        tname = pick_variable(path, TIME_NAMES, names, "time", EXPECTED)
+        lname = pick_variable(path, LEVEL_NAMES, names, "pressure-level", EXPECTED)
         missing = [k for k in VARS + ("latitude", "longitude") if k not in names]
         if missing:
             raise InputError(f"{path}: no variable(s) {', '.join(missing)}: expected {EXPECTED}")
@@ -161,19 +148,14 @@ def _read_nc3(path: Path) -> Era5Field:
 
 
 def _nc4_values(path: Path, f, name: str, tname: str, lname: str) -> np.ndarray:
-    """One netCDF4/HDF5 variable unpacked (scale_factor, add_offset; fill -> NaN) as (time, level, lat,
-    lon); a size-1 extra axis (``number``) is dropped, a longer one refused."""
+    """One netCDF4/HDF5 variable unpacked (scale_factor, add_offset; _FillValue, missing_value -> NaN) as
+    (time, level, lat, lon); a size-1 extra axis (``number``) is dropped, a longer one refused."""
     var = f[name]
-    dims = [f[ref[0]].name.lstrip("/") for ref in var.attrs.get("DIMENSION_LIST", [])]
+    dims = h5_dims(f, var)
     if not dims:  # no dimension scales: assume the CDS order
-        dims = [tname, lname, "latitude", "longitude"] if var.ndim == 4 else []
-    order = _check_dims(path, name, tuple(dims), tname, lname)
-    raw = np.asarray(var[()], float)
-    scale, offset = float(_attr(var, "scale_factor", 1.0)), float(_attr(var, "add_offset", 0.0))
-    fill = _attr(var, "_FillValue")
-    val = raw * scale + offset
-    if fill is not None and np.isfinite(float(fill)):
-        val[raw == float(fill)] = np.nan
+        dims = (tname, lname, "latitude", "longitude") if var.ndim == 4 else ()
+    order = _check_dims(path, name, dims, tname, lname)
+    val = h5_unpacked(var)
     extra = [i for i in range(val.ndim) if i not in order]
     if any(val.shape[i] != 1 for i in extra):
         raise InputError(f"{path}: {name} has more than one {', '.join(dims[i] for i in extra)} "
@@ -185,8 +167,8 @@ def _read_nc4(path: Path) -> Era5Field:
     f = open_nc4(path, EXPECTED)
     try:
         names = set(f.keys())
-        tname = _first(TIME_NAMES, names, path, "time")
-        lname = _first(LEVEL_NAMES, names, path, "pressure-level")
+        tname = pick_variable(path, TIME_NAMES, names, "time", EXPECTED)
+        lname = pick_variable(path, LEVEL_NAMES, names, "pressure-level", EXPECTED)
         missing = [k for k in VARS + ("latitude", "longitude") if k not in names]
         if missing:
             raise InputError(f"{path}: no variable(s) {', '.join(missing)}: expected {EXPECTED}")
@@ -217,8 +199,8 @@ def _read_grib(path: Path) -> Era5Field:
         ds = xr.open_dataset(path, engine="cfgrib")
     except Exception as exc:  # noqa: BLE001  cfgrib raises many types
         raise InputError(f"{path}: unreadable GRIB ({exc.__class__.__name__}: {str(exc)[:120]})") from None
-    tname = _first(TIME_NAMES, set(ds.variables), path, "time")
-    lname = _first(LEVEL_NAMES, set(ds.variables), path, "pressure-level")
+    tname = pick_variable(path, TIME_NAMES, set(ds.variables), "time", EXPECTED)
+    lname = pick_variable(path, LEVEL_NAMES, set(ds.variables), "pressure-level", EXPECTED)
     ts = (np.atleast_1d(ds[tname].values).astype("datetime64[ns]").astype(np.int64) / 1e9).astype(float)
     fld = Era5Field(path, "GRIB", ts, np.atleast_1d(ds[lname].values).astype(float),
                     ds["latitude"].values.astype(float), ds["longitude"].values.astype(float))

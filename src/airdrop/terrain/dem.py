@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._netcdf import h5_attr, open_nc3, open_nc4
+from .._netcdf import h5_dims, h5_unpacked, nc3_unpacked, open_nc3, open_nc4, pick_variable
 from ..errors import InputError
 
 LAT_NAMES = ("lat", "latitude", "y")
@@ -121,23 +121,6 @@ def _finish(path: Path, lat, lon, h, fmt: str, variable: str) -> Dem:
     return Dem(path, np.ascontiguousarray(lat), np.ascontiguousarray(lon), np.ascontiguousarray(h), fmt, variable)
 
 
-def _unpack(raw: np.ndarray, scale, offset, fills) -> np.ndarray:
-    val = raw.astype(float) * float(scale) + float(offset)
-    for f in fills:
-        if f is not None and np.isfinite(float(f)):
-            val[raw == f] = np.nan
-    return val
-
-
-def _pick(path: Path, names, available, what: str) -> str:
-    low = {n.lower(): n for n in available}
-    for n in names:
-        if n.lower() in low:
-            return low[n.lower()]
-    raise InputError(f"{path}: no {what} variable (looked for {', '.join(names)}; the file has "
-                     f"{', '.join(sorted(available)) or 'none'}): expected {EXPECTED}")
-
-
 def _height_name(path: Path, dims_of: dict, lat: str, lon: str) -> str:
     """The 2-D variable on (lat, lon): a known name first, else the only one."""
     on_grid = [n for n, d in dims_of.items() if set(d) == {lat, lon} and len(d) == 2]
@@ -156,13 +139,11 @@ def _read_nc3(path: Path) -> Dem:
     f = open_nc3(path, EXPECTED)
     try:
         names = set(f.variables)
-        lat = _pick(path, LAT_NAMES, names, "latitude")
-        lon = _pick(path, LON_NAMES, names, "longitude")
+        lat = pick_variable(path, LAT_NAMES, names, "latitude", EXPECTED)
+        lon = pick_variable(path, LON_NAMES, names, "longitude", EXPECTED)
         hv = _height_name(path, {n: tuple(f.variables[n].dimensions) for n in names}, lat, lon)
         var = f.variables[hv]
-        raw = np.array(var[:])
-        h = _unpack(raw, getattr(var, "scale_factor", 1.0), getattr(var, "add_offset", 0.0),
-                    [getattr(var, a, None) for a in ("_FillValue", "missing_value")])
+        h = nc3_unpacked(var)
         if tuple(var.dimensions) == (lon, lat):
             h = h.T
         la, lo = np.array(f.variables[lat][:], float), np.array(f.variables[lon][:], float)
@@ -179,17 +160,11 @@ def _read_nc4(path: Path) -> Dem:
     f = open_nc4(path, EXPECTED)
     try:
         names = {k for k in f.keys() if isinstance(f[k], h5py.Dataset)}
-        lat = _pick(path, LAT_NAMES, names, "latitude")
-        lon = _pick(path, LON_NAMES, names, "longitude")
-        dims_of = {}
-        for n in names:
-            refs = f[n].attrs.get("DIMENSION_LIST", [])
-            dims_of[n] = tuple(f[r[0]].name.lstrip("/") for r in refs)
+        lat = pick_variable(path, LAT_NAMES, names, "latitude", EXPECTED)
+        lon = pick_variable(path, LON_NAMES, names, "longitude", EXPECTED)
+        dims_of = {n: h5_dims(f, f[n]) for n in names}
         hv = _height_name(path, dims_of, lat, lon)
-        var = f[hv]
-        raw = np.asarray(var[()])
-        h = _unpack(raw, h5_attr(var, "scale_factor", 1.0), h5_attr(var, "add_offset", 0.0),
-                    [h5_attr(var, a) for a in ("_FillValue", "missing_value")])
+        h = h5_unpacked(f[hv])
         if dims_of[hv] == (lon, lat):
             h = h.T
         la, lo = np.asarray(f[lat][()], float), np.asarray(f[lon][()], float)
