@@ -23,7 +23,8 @@ from typing import Callable
 import numpy as np
 
 from ..scenario import set_path
-from .criteria import box
+from .criteria import box, value
+from .priors import prior_sigma
 from .residuals import flight_rows
 
 EFFECTS = ("wind", "atmosphere", "drag_coefficient", "drag_law", "apparent_mass", "inflation", "mass",
@@ -311,9 +312,8 @@ def catalogue(raw: dict, comp, channels: list[str], data_alt: np.ndarray, data_r
             # GPS (geometric) versus barometric (pressure) height: a reading scaled about the ground
             out.append(Candidate("height_reference", f"GPS versus barometric height: scale of {ch}", _setter({}), [],
                                  [(f"sensor.{ch}.scale", *box("scale"), float(cur.get("scale", 0.0)))]))
-        span = max(data_range.get(ch, 1.0), 1e-6)
         out.append(Candidate("sensor_bias", f"constant offset of {ch}", _setter({}), [],
-                             [(f"sensor.{ch}.bias", *box("bias_span", span), float(cur.get("bias", 0.0)))]))
+                             [(f"sensor.{ch}.bias", *_bias_box(ch, data_range), float(cur.get("bias", 0.0)))]))
     return out
 
 
@@ -375,14 +375,28 @@ def _canopy_candidates(c: dict, suffix: str, deployed: bool) -> list[Candidate]:
                          [(pre + "apparent_mass.k11", *box("k11", 0.0), 0.0 if changes else am.get("k11", 1.0))]))
     if deployed:
         infl = c.get("inflation", {"model": "instant"})
-        changes = {}
-        if infl.get("model") != "power":
+        changes, starts = {}, {}
+        stated = infl.get("model") == "power"
+        if not stated:  # the scenario says the canopy opens at once: fill time 0 is its value (the prior's centre)
             infl = {"model": "power", "fill_time_s": 0.5, "gain": 1.0, "exponent": 2.0}
             changes[pre + "inflation"] = infl
+            starts[pre + "inflation.fill_time_s"] = 0.5
         out.append(Candidate("inflation", f"canopy fill time and opening overshoot{suffix}", _setter(changes),
-                             [(pre + "inflation.fill_time_s", *box("fill_time_s", 0.0), infl["fill_time_s"]),
-                              (pre + "inflation.gain", *box("gain", 0.0), infl.get("gain", 1.0))]))
+                             [(pre + "inflation.fill_time_s", *box("fill_time_s", 0.0),
+                               infl["fill_time_s"] if stated else 0.0),
+                              (pre + "inflation.gain", *box("gain", 0.0), infl.get("gain", 1.0))], starts=starts))
     return out
+
+
+def _bias_box(ch: str, data_range: dict) -> tuple[float, float]:
+    """Search box of a constant offset of channel ``ch``: half the channel's range in the record, and never
+    less than ``bias_prior_sigmas`` of its prior (a position that barely moves in still air may still read
+    tens of metres off: its range says nothing of its offset)."""
+    span = max(data_range.get(ch, 1.0), 1e-6)
+    lo, hi = box("bias_span", span)
+    sigma, _ = prior_sigma(f"sensor.{ch}.bias", 0.0, (lo, hi), {}, data_range)
+    reach = value("bias_prior_sigmas") * sigma
+    return min(lo, -reach), max(hi, reach)
 
 
 # ----------------------------------------------------------------------------- issue 12 candidates

@@ -17,7 +17,8 @@ Default sigmas (relative ones are fractions of the stated value):
 - aerodynamic coefficients: canopy drag coefficient 15 %, drag-law slopes 0.15 (Reynolds, per
   e-fold), 0.3 per kPa (dynamic pressure), 0.5 (Mach^2), drag-spline factors 0.15 (each a factor on cd,
   known like cd itself), apparent-mass coefficient 1.0, opening
-  fill time 50 %, opening gain 0.3;
+  fill time 50 % but at least 1.5 s (a scenario's "instant" opening states 0 s), opening gain 0.3,
+  filling-distance constant 4, overshoot peak factor 0.3;
 - the day: temperature offset 10 K, density scale 0.05, wind components 15 m/s, vertical air motion
   0.5 m/s (mean vertical winds in stratiform air are cm/s to tens of cm/s, convective up- and
   downdrafts m/s: Wallace & Hobbs, Atmospheric Science, 2006), relative humidity 30 % points,
@@ -33,8 +34,9 @@ import math
 
 import numpy as np
 
-# (path pattern, "rel" or "abs", sigma)
-DEFAULTS: tuple[tuple[str, str, float], ...] = (
+# (path pattern, "rel" or "abs", sigma[, floor]): a relative sigma is a fraction of the stated value, never
+# below ``floor`` (the spread of the quantity over real hardware, for a value stated as zero or guessed small)
+DEFAULTS: tuple[tuple, ...] = (
     ("vehicle.mass_kg", "rel", 0.02),
     ("parachutes.*.area_m2", "rel", 0.02),
     ("parachutes.*.cd", "rel", 0.15),
@@ -43,8 +45,13 @@ DEFAULTS: tuple[tuple[str, str, float], ...] = (
     ("parachutes.*.drag_law.mach2", "abs", 0.5),
     ("parachutes.*.drag_law.spline.factors.*", "abs", 0.15),
     ("parachutes.*.apparent_mass.k11", "abs", 1.0),
-    ("parachutes.*.inflation.fill_time_s", "rel", 0.5),
+    # fill times of real canopies: t_f = n D0 / v, 0.1-5 s from pilot chutes to large mains (Knacke 1992,
+    # ch. 5 and Table 5-1, n ~ 2-14): a scenario that says "instant" states 0 s, known to about 1.5 s
+    ("parachutes.*.inflation.fill_time_s", "rel", 0.5, 1.5),
     ("parachutes.*.inflation.gain", "abs", 0.3),
+    ("parachutes.*.inflation.fill_constant_n", "abs", 4.0),
+    # opening-force overshoot: opening-force coefficients 1.05-1.8 (Knacke 1992, Table 5-1)
+    ("parachutes.*.inflation.overshoot.peak_factor", "abs", 0.3),
     # the elastic riser's start values are guesses from the payload's weight and the data (effects.py): the
     # stiffness is known only to its search box (a factor 30 either way: nylon to aramid lines), so its prior
     # is about as wide as the box; the ejection speed to a half
@@ -87,10 +94,10 @@ def prior_sigma(name: str, center: float, box: tuple[float, float], given: dict[
     """Prior sigma of one parameter and where it comes from (``dispersions`` or ``default``)."""
     if name in given and given[name] > 0:
         return given[name], "dispersions"
-    for pattern, kind, s in DEFAULTS:
+    for pattern, kind, s, *floor in DEFAULTS:
         if fnmatch.fnmatchcase(name, pattern):
             if kind == "rel":
-                return max(abs(center) * s, 1e-12), "default"
+                return max(abs(center) * s, floor[0] if floor else 1e-12), "default"
             return s, "default"
     if name.startswith("sensor.") and name.endswith(".bias"):
         ch = name.split(".")[1]
