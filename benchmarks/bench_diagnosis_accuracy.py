@@ -39,7 +39,10 @@ def run_case(seed: int) -> dict:
     from airdrop.diagnose.diagnosis import diagnose_flights
     from airdrop.scenario import scenario_dict, validate_data
 
-    case = draw_case(seed)
+    try:
+        case = draw_case(seed)
+    except Exception as exc:  # noqa: BLE001 - a case the generator cannot draw is skipped, and said
+        return {"seed": seed, "error": f"generator: {type(exc).__name__}: {exc}", "skipped": True}
     flights = [(scenario_dict(validate_data(s)), None, df, name) for s, df, name in case.flights]
     t0 = time.perf_counter()
     try:
@@ -95,6 +98,8 @@ def score(case, res, err, wall) -> dict:
 
 
 def report(rows: list[dict]) -> str:
+    skipped = [r["seed"] for r in rows if r.get("skipped")]
+    rows = [r for r in rows if not r.get("skipped")]
     n = len(rows)
     whole = sum(r["whole"] for r in rows)
     ctrl = [r for r in rows if r["control"]]
@@ -122,6 +127,8 @@ def report(rows: list[dict]) -> str:
     if wrong:
         lines.append("wrong: " + "; ".join(f"{r['seed']}: {r['hidden_detail'] or 'none'} -> {r['named'] or 'none'}"
                                            + (f" ({r['error']})" if r["error"] else "") for r in wrong))
+    if skipped:
+        lines.append(f"not drawn (generator error): seeds {skipped}")
     return "\n".join(lines)
 
 
@@ -143,6 +150,9 @@ def main(argv=None) -> int:
             rows.append(row)
             fh.write(json.dumps(row) + "\n")
             fh.flush()
+            if row.get("skipped"):
+                print(f"case {row['seed']}: not drawn ({row['error']})", file=sys.stderr, flush=True)
+                continue
             print(f"[{time.perf_counter() - t0:6.0f} s] case {row['seed']}: {row['hidden_detail'] or 'none'} -> "
                   f"{row['named'] or 'none'} {'ok' if row['whole'] else 'WRONG'} ({row['wall_s']:.1f} s)",
                   file=sys.stderr, flush=True)

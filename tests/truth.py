@@ -387,8 +387,9 @@ def measure(ref: Reference, times=None, *, sample_dt=1.0, seed=0, noise=None, no
     times = np.arange(0.0, t_land if t_end is None else t_end, sample_dt) if times is None else np.asarray(times, float)
     times = times[times < t_land]
     channels = list(channels)
-    # a lagged channel is filtered on a fine grid (exact at the sample times), the others read at the samples
-    tf = np.union1d(np.arange(0.0, t_land, 0.05), times) if lag else times
+    # a lagged channel is filtered on a fine uniform grid (lsim needs equal steps) and read at the samples by
+    # linear interpolation (error ~ (grid step / lag)^2), the others read at the samples
+    tf = np.arange(0.0, t_land, 0.01) if lag else times
     chans = ref.channels(tf, segments, channels)
     for ch, s in (scale or {}).items():
         chans[ch] = ref.ground + (chans[ch] - ref.ground) * (1.0 + s) if ch == "altitude_m" else chans[ch] * (1.0 + s)
