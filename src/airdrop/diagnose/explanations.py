@@ -50,7 +50,6 @@ from .search import (
     profile_basis,
     screen,
     spec_key,
-    train_fit,
     write_values,
 )
 
@@ -227,7 +226,7 @@ def _scored(ctx: Context, members, specs, raws, x, jac, r) -> Explanation:
     """An explanation at values ``x`` (residuals ``r``, Jacobian ``jac``): its score, held-out residuals and
     whether its values are plausible and inside their boxes."""
     score, dev = whole_score(ctx, members, specs, x, r, jac)
-    held = ctx.joint.holdout_residuals(raws, specs, train_fit(ctx.joint, specs, x, jac, r))
+    held = ctx.joint.held_out(raws, specs, x, jac, r)
     ex = Explanation(list(members), specs, x, float(np.sum(r ** 2)), r, held, score, dev)
     centre, sigma, _ = ctx.priors.of([(s.name, s.lo, s.hi, s.prior_centre) for s in specs])
     z = np.abs((x - centre) / sigma)

@@ -181,15 +181,35 @@ class Joint:
             off += int(f.block.max()) + 1
         return np.concatenate(parts), off
 
-    def holdout_residuals(self, raws, specs, x, Q=None) -> np.ndarray:
+    def holdout_residuals(self, raws, specs, x, Q=None, full: bool = False):
         """The full residual vector at ``x`` with the fitted blocks' entries zero; with ``Q`` the accepted
-        effects re-adjusted linearly on the fitted blocks."""
+        effects re-adjusted linearly on the fitted blocks. ``full``: also the whole residual vector."""
         r = self.residuals(self.simulate(raws, specs, np.asarray(x)[None]))[0]
         train = self.train_mask()
         if Q is not None:
             coef, *_ = np.linalg.lstsq(Q[train], r[train], rcond=None)
             r = r - Q @ coef
-        return np.where(train, 0.0, r)
+        held = np.where(train, 0.0, r)
+        return (held, r) if full else held
+
+    def held_out(self, raws, specs, x, jac, res, Q=None) -> np.ndarray:
+        """Held-out residuals of a fit (``x``, Jacobian ``jac``, residuals ``res``) refitted to the training
+        blocks (:func:`train_fit`). The one Gauss-Newton step is checked: where it raises the training
+        blocks' misfit (a response too curved for one linear step: a fill time on the opening's
+        transient) it is halved, up to ``train_step_halvings`` times, and otherwise not taken (the fit to
+        all data stands in for the training fit)."""
+        train = self.train_mask()
+        sse_x = float(np.sum(res[train] ** 2))
+        x = np.asarray(x, float)
+        dx = train_fit(self, specs, x, jac, res) - x
+        for _ in range(int(value("train_step_halvings")) + 1):
+            if not np.any(dx):
+                break
+            held, r = self.holdout_residuals(raws, specs, x + dx, Q, full=True)
+            if float(np.sum(r[train] ** 2)) <= sse_x:
+                return held
+            dx = 0.5 * dx
+        return np.where(train, 0.0, res)
 
     def gain_z(self, before: np.ndarray, after: np.ndarray) -> tuple[float, float]:
         """:func:`airdrop.diagnose.holdout.gain_z` of two :meth:`holdout_residuals` vectors."""
@@ -247,19 +267,25 @@ def _project(Q, a):
 
 
 def _half_fits(joint: Joint, x, jac, res) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(values, standard errors) fitted on each half of the record, one Gauss-Newton step from the fit to
-    all of it; the errors widened for the residuals' own AR(1) correlation and scale."""
+    """(values, standard errors) fitted on each half of the record, one weighted Gauss-Newton step from the
+    fit to all of it. Each channel's rows are weighted by its own residual variance widened for its own
+    lag-1 correlation, ``s_c^2 (1 + rho_c) / (1 - rho_c)`` (Bayley & Hammersley 1946): slow noise on one
+    channel holds few independent samples, and the channels of one row are not a time series."""
     out = []
     for m in joint.halves():
-        J, r = jac[m], res[m]
-        A = J.T @ J
+        J, r, lab = jac[m], res[m], joint.labels_all[m]
+        w = np.zeros(r.size)
+        for c in np.unique(lab):
+            sel = lab == c
+            rho = float(ar1(r[sel], np.zeros(int(sel.sum()), dtype=int), 1)[0])
+            s2 = max(float(np.mean(r[sel] ** 2)), 1e-300) * (1.0 + rho) / (1.0 - rho)
+            w[sel] = 1.0 / s2
+        A = J.T @ (J * w[:, None])
         try:
             cov = np.linalg.inv(A + 1e-9 * np.trace(A) / max(A.shape[0], 1) * np.eye(A.shape[0]))
         except np.linalg.LinAlgError:
             return []
-        rho = float(ar1(r, np.zeros(r.size, dtype=int), 1)[0])
-        s2 = float(np.mean(r ** 2)) * (1.0 + rho) / (1.0 - rho)
-        out.append((x - cov @ (J.T @ r), np.sqrt(np.maximum(np.diag(cov) * s2, 0.0))))
+        out.append((x - cov @ (J.T @ (w * r)), np.sqrt(np.maximum(np.diag(cov), 0.0))))
     return out
 
 
@@ -323,8 +349,7 @@ def screen(joint: Joint, raws, opt: Option, lik: Likelihood, priors: Priors, chi
         why.append("no_gain")
     gain, hz, incons = math.nan, math.nan, math.nan
     if not (set(why) - {"implausible"}):  # the held-out test: only for a candidate that can still pass
-        x_tr = train_fit(joint, opt.specs, x, jac, res)
-        gain, hz = joint.gain_z(held_cur, joint.holdout_residuals(trial, opt.specs, x_tr, Q))
+        gain, hz = joint.gain_z(held_cur, joint.held_out(trial, opt.specs, x, jac, res, Q))
         blind = r_cur is not None and held_share(joint, r_cur - res) < value("holdout_min_share")
         if not (hz >= value("holdout_z_min") or blind):
             why.append("holdout")
