@@ -19,11 +19,17 @@ class Criterion:
 CRITERIA: dict[str, Criterion] = {
     "minus2_ln_bayes_max": Criterion(
         -10.0, "an effect enters an explanation only with -2 ln B below -10 against the explanation without it: "
-               "'very strong' evidence (Kass & Raftery 1995), with the AR(1) likelihood of its own residuals, its "
+               "'very strong' evidence (Kass & Raftery 1995), with the likelihood of its own residuals (effective samples), its "
                "priors and its Occam factor"),
     "holdout_z_min": Criterion(
         2.0, "the held-out misfit must fall by at least 2 standard errors of its own block-to-block scatter "
              "(one-sided 2.3 %): the gain is judged against the sampling uncertainty of the held-out error"),
+    "train_step_halvings": Criterion(
+        3, "the training-blocks refit is one Gauss-Newton step from the fit to all data; a step that raises the "
+           "training misfit is halved up to 3 times (1/8 of it) before the fit to all data stands in for it"),
+    "bias_prior_sigmas": Criterion(
+        10.0, "a sensor offset's search box reaches at least 10 prior sigmas either way (twice the plausibility "
+              "limit), whatever the channel's range in the record"),
     "holdout_min_share": Criterion(
         0.1, "the held-out test judges a candidate only where at least 10 % of its change to the residuals falls "
              "on held-out rows; a change that lives in rows no block can split (a one-sample opening at a slow "

@@ -73,12 +73,22 @@ def whiten(x: np.ndarray, labels: np.ndarray, rho: np.ndarray) -> np.ndarray:
 
 
 class Likelihood:
-    """The exact AR(1) likelihood of residuals, per channel, with its scale and ``rho`` profiled out.
+    """The likelihood of residuals with each channel's scale profiled out and its correlation counted
+    by the number of independent samples the residuals hold.
 
-    ``-2 ln L = sum_c [n_c ln(S_c / n_c) - ln(1 - rho_c^2)]``, ``S_c`` the sum of squared AR(1)
-    innovations of channel ``c`` (Box, Jenkins & Reinsel, Time Series Analysis, sec. 7.1.3). A
-    misfit that is slow (structured) is largely absorbed by ``rho``, so only gains that show in the
-    innovations count. ``D`` of the current model is kept for the round.
+    Per channel ``c`` with ``n_c`` residuals of sum of squares ``S_c``, a change of the model from the
+    current residuals to ``r`` changes ``-2 ln L`` by
+
+        Delta_c = m_c ln(S_c(r) / S_c(current)),   m_c = n_c (1 - rho_c) / (1 + rho_c),
+
+    ``rho_c`` the lag-1 correlation of the candidate's own residuals ``r`` and ``m_c`` the effective
+    number of independent samples of an AR(1) series (the variance inflation of a mean under AR(1)
+    errors, Box, Jenkins & Reinsel, Time Series Analysis, sec. 7.1; Bayley & Hammersley 1946). Both
+    residual vectors are judged under the candidate's noise model, so the change is monotone in the
+    misfit: a smaller misfit is never less likely. (The exact AR(1) likelihood with ``rho``
+    profiled for each candidate prefers a large smooth misfit to a smaller rough one, because a smooth
+    misfit is "predictable": an opening fitted to a third of its misfit scored worse than none.) A
+    slow misfit that a candidate leaves in place keeps ``rho`` near 1 and counts for few samples.
     """
 
     def __init__(self, r_current: np.ndarray, labels: np.ndarray, n_channels: int):
@@ -86,34 +96,45 @@ class Likelihood:
         self.n_channels = n_channels
         self.nc = np.array([int(np.sum(labels == c)) for c in range(n_channels)])
         self.rho = ar1(r_current, labels, n_channels)
+        self.s0 = np.maximum(per_channel_rss(r_current, labels, n_channels), 1e-300)
         self.d0 = self.deviance(r_current)
 
-    def parts(self, r: np.ndarray):
+    def effective(self, r: np.ndarray) -> np.ndarray:
+        """Effective number of independent samples of each channel of ``r``."""
         rho = ar1(r, self.labels, self.n_channels)
-        w = whiten(r, self.labels, rho)
-        s = np.maximum(per_channel_rss(w, self.labels, self.n_channels), 1e-300)
-        return rho, s
+        return self.nc * (1.0 - rho) / (1.0 + rho)
 
     def deviance(self, r: np.ndarray) -> float:
-        rho, s = self.parts(r)
+        """``-2 ln L`` of ``r`` up to a constant: white residuals of profiled scale, effective samples."""
+        s = np.maximum(per_channel_rss(r, self.labels, self.n_channels), 1e-300)
         used = self.nc > 0
-        return float(np.sum(self.nc[used] * np.log(s[used] / self.nc[used]) - np.log(1.0 - rho[used] ** 2)))
+        m = self.effective(r)
+        return float(np.sum(m[used] * np.log(s[used] / self.nc[used])))
 
     def deviance_change(self, r: np.ndarray) -> float:
-        """Delta(-2 ln L) of residuals ``r`` against the current model."""
-        return self.deviance(r) - self.d0
+        """Delta(-2 ln L) of residuals ``r`` against the current model, both judged with ``r``'s effective
+        sample counts (class docstring)."""
+        s = np.maximum(per_channel_rss(r, self.labels, self.n_channels), 1e-300)
+        used = self.nc > 0
+        m = self.effective(r)
+        return float(np.sum(m[used] * np.log(s[used] / self.s0[used])))
 
     def fisher(self, jac: np.ndarray, r: np.ndarray) -> np.ndarray:
-        """Fisher information of the parameters under the AR(1) noise of ``r``: whitened J^T J / sigma_c^2."""
-        rho, s = self.parts(r)
-        jw = whiten(jac, self.labels, rho)
+        """Fisher information of the parameters: J^T J / sigma_c^2 per channel, scaled by m_c / n_c (the
+        information of correlated residuals)."""
+        s = np.maximum(per_channel_rss(r, self.labels, self.n_channels), 1e-300)
+        m = self.effective(r)
         k = jac.shape[1]
         F = np.zeros((k, k))
         for c in range(self.n_channels):
             sel = self.labels == c
             if sel.any():
-                F += (jw[sel].T @ jw[sel]) / (s[c] / self.nc[c])
+                F += (m[c] / self.nc[c]) * (jac[sel].T @ jac[sel]) / (s[c] / self.nc[c])
         return F
+
+    def parts(self, r: np.ndarray):
+        """(lag-1 correlation, sum of squares) of each channel of ``r``."""
+        return ar1(r, self.labels, self.n_channels), per_channel_rss(r, self.labels, self.n_channels)
 
 
 def _prior_scaled_eigenvalues(F: np.ndarray, sigma) -> np.ndarray:
