@@ -9,7 +9,7 @@
    (:mod:`airdrop.diagnose.holdout`).
 4. Candidates (:mod:`airdrop.diagnose.effects`) are screened (:mod:`airdrop.diagnose.search`) and
    whole explanations built stepwise with removals and swaps, scored by one number, the Laplace
-   evidence under the AR(1) likelihood of each explanation's own residuals
+   evidence under the likelihood of each explanation's own residuals (effective samples)
    (:mod:`airdrop.diagnose.explanations`); every threshold is in :mod:`airdrop.diagnose.criteria`.
 5. The report: the chosen explanation with its intervals, the equivalent ones and the measurement
    that would separate them, the posterior probabilities of the explanations visited, the
@@ -403,8 +403,9 @@ def _finish(setups, ctx, ex, channels) -> dict:
         "candidates_tried": ctx.tried,
         "drag_follows": drag_verdict(accepted, ctx.tried),
         "criteria": {**criteria_table(),
-                     "likelihood": "exact Gaussian AR(1) per channel of each explanation's own residuals, scale and "
-                                   "rho profiled; identifiability from the instrument's noise",
+                     "likelihood": "Gaussian per channel, scale profiled, the misfit counted by the effective "
+                                   "samples n (1 - rho) / (1 + rho) of each explanation's own residuals; "
+                                   "identifiability from the instrument's noise",
                      "after_landing": CONTINUATION, "priors": PRIORS_TEXT},
         "simulations": int(sum(f.evaluations for f in ctx.joint.fitters)),
     }

@@ -5,7 +5,7 @@ Laplace evidence of all its parameters together against the scenario as given,
 
     S = Delta(-2 ln L) + z^T z + ln det(I + S F S) + sum of the effects' prior penalties,
 
-with the AR(1) likelihood of its own residuals (:mod:`airdrop.diagnose.scoring`): lower is more
+with the likelihood of its own residuals (:mod:`airdrop.diagnose.scoring`): lower is more
 probable, and the posterior probability of an explanation among those visited is proportional to
 ``exp(-S / 2)`` (Kass & Raftery 1995; equal prior odds of explanations besides the effects' own).
 
@@ -67,7 +67,7 @@ class Context:
     chi2_0: float
     held_0: np.ndarray
     pool_threads: int
-    lik0: Likelihood  # the AR(1) likelihood of the baseline's residuals r0
+    lik0: Likelihood  # the likelihood against the baseline's residuals r0
     segments: list  # (flight, channel, where, entry mask) for the at-noise test and the misfit left
     visited: dict = dataclasses.field(default_factory=dict)  # frozenset of option indices -> Explanation
     screens: dict = dataclasses.field(default_factory=dict)  # option index -> its latest screen result

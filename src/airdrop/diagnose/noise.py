@@ -11,8 +11,8 @@ second differences of variance ``sigma^2 (6 - 8 phi + 2 phi^2)``, whose correlat
 than 0.17 over all ``phi`` (-2/3 at 0, -1/2 near 1: Box, Jenkins & Reinsel, Time Series Analysis,
 ch. 3), too little to estimate ``phi`` from a record. So ``sigma`` here is the fast (white) part of
 the noise, what the instrument resolves from one sample to the next; a slow part, from the
-instrument or from the model, is the discrepancy that the likelihood of each candidate carries with
-its own AR(1) correlation (:mod:`airdrop.diagnose.scoring`), and the diagnosis reports the
+instrument or from the model, is the discrepancy that the likelihood of each candidate counts by the
+effective samples of its own residuals (:mod:`airdrop.diagnose.scoring`), and the diagnosis reports the
 correlation left in its final residuals.
 
 A misfit-based noise (the old AR(1) profiled on the baseline's residuals, near 1 where the model

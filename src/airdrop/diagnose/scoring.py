@@ -2,9 +2,9 @@
 
 Where model error dominates (every real flight) the residuals are neither white nor at the noise
 level, and a white-noise chi^2 with the instrument's noise believes every small gain. The
-likelihood used here (:class:`Likelihood`) gives every channel AR(1) residuals with their own
-scale and lag-1 correlation, both profiled out, so a slow misfit counts for the few independent
-innovations it holds, not for every sample.
+likelihood used here (:class:`Likelihood`) profiles every channel's scale and counts its misfit
+by the effective number of independent samples of the candidate's own residuals, so a slow misfit
+counts for the few independent samples it holds, not for every sample.
 
 The evidence of a candidate against the current model is its Laplace approximation with a
 Gaussian prior N(theta_0, S) on the candidate's parameters (MacKay 2003, ch. 28; Kass & Raftery
@@ -13,8 +13,8 @@ Gaussian prior N(theta_0, S) on the candidate's parameters (MacKay 2003, ch. 28;
     -2 ln B = Delta(-2 ln L) + z^T z + ln det(I + S F S),
 
 ``z = S^-1 (theta - theta_0)`` (how far the fit moved the inputs, in prior sigmas) and ``F`` the
-Fisher information of the parameters from the Jacobian, whitened like the residuals and divided by
-each channel's innovation variance. The last term is the Occam factor (how much
+Fisher information of the parameters from the Jacobian, divided by each channel's residual
+variance and scaled by its share of effective samples. The last term is the Occam factor (how much
 the data narrow the prior). Posterior odds of two candidates are ``exp(-(s_a - s_b) / 2)``.
 
 A candidate is *identified* by the data when along every direction of its parameter space the
@@ -53,23 +53,6 @@ def ar1(r: np.ndarray, labels: np.ndarray, n_channels: int) -> np.ndarray:
 
 def per_channel_rss(r: np.ndarray, labels: np.ndarray, n_channels: int) -> np.ndarray:
     return np.array([float(np.sum(r[labels == c] ** 2)) for c in range(n_channels)])
-
-
-def whiten(x: np.ndarray, labels: np.ndarray, rho: np.ndarray) -> np.ndarray:
-    """AR(1) innovations of each channel's time series: ``sqrt(1 - rho^2) x_0``, then ``x_t - rho x_(t-1)``.
-
-    ``x`` is (m,) or (m, k) (a Jacobian: every column whitened alike)."""
-    out = np.array(x, dtype=float, copy=True)
-    for c, p in enumerate(rho):
-        idx = np.flatnonzero(labels == c)
-        if idx.size == 0 or p == 0.0:
-            continue
-        xc = x[idx]
-        w = xc.copy()
-        w[1:] = xc[1:] - p * xc[:-1]
-        w[0] = math.sqrt(1.0 - p * p) * xc[0]
-        out[idx] = w
-    return out
 
 
 class Likelihood:

@@ -2,7 +2,7 @@
 
 A candidate (an :class:`Option`) is fitted with the effects already in the explanation held at
 their values (their linear response profiled out, :func:`profile_basis`), scored
-(:mod:`airdrop.diagnose.scoring`: the AR(1) likelihood of its own residuals, priors, Occam factor)
+(:mod:`airdrop.diagnose.scoring`: the likelihood of its own residuals, priors, Occam factor)
 and checked against the criteria (:mod:`airdrop.diagnose.criteria`): identified by the instrument,
 inside its search box, plausible (within a few prior sigmas), very strong evidence, a held-out gain
 of at least two of its own standard errors (:mod:`airdrop.diagnose.holdout`), and for a sensor fault
@@ -325,7 +325,7 @@ def screen(joint: Joint, raws, opt: Option, lik: Likelihood, priors: Priors, chi
     centre, sigma, src = priors.of([(s.name, s.lo, s.hi, s.prior_centre) for s in opt.specs])
     ev = evidence(lik, res, jac, x, centre, sigma)
     if Q is not None:
-        # the projection minimises the pooled chi^2, not the AR(1) deviance: use it only where it helps
+        # the projection minimises the pooled chi^2, not the deviance: use it only where it helps
         res_p, jac_p = _project(Q, res), _project(Q, jac)
         ev_p = evidence(lik, res_p, jac_p, x, centre, sigma)
         if ev_p["score"] < ev["score"]:
