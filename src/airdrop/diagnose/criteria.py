@@ -21,6 +21,11 @@ CRITERIA: dict[str, Criterion] = {
         -10.0, "an effect enters an explanation only with -2 ln B below -10 against the explanation without it: "
                "'very strong' evidence (Kass & Raftery 1995), with the likelihood of its own residuals (effective samples), its "
                "priors and its Occam factor"),
+    "minus2_ln_bayes_enter": Criterion(
+        -2.0, "a candidate enters the search with 'positive' evidence, -2 ln B below -2 (Kass & Raftery 1995): an "
+              "effect that explains most of a misfit but needs a partner to explain the rest (a vertical wind with "
+              "an altimeter scale) may join the beam; the final explanation keeps only effects that each hold "
+              "with very strong evidence given the others (minus2_ln_bayes_max)"),
     "holdout_z_min": Criterion(
         2.0, "the held-out misfit must fall by at least 2 standard errors of its own block-to-block scatter "
              "(one-sided 2.3 %): the gain is judged against the sampling uncertainty of the held-out error"),

@@ -441,26 +441,35 @@ def search(setups, max_effects: int, progress, pool_threads: int, swaps: int | N
     return ctx, best
 
 
-def admissible(ctx: Context, ex: Explanation, reference: Explanation) -> bool:
-    """``ex`` may replace ``reference`` (the search's own end): every effect of ``ex`` holds given the others
-    (very strong evidence against ``ex`` without it) and ``ex`` is not worse on the held-out data than
-    ``reference`` by more than ``holdout_z_min`` standard errors."""
+def strong(ctx: Context, ex: Explanation) -> bool:
+    """Every effect of ``ex`` holds given the others: without it the explanation is worse by very strong
+    evidence (criteria ``minus2_ln_bayes_max``)."""
     for a in ex.members:
         without = fit_explanation(ctx, [i for i in ex.members if i != a], _starts(ex))
         if without.score - ex.score < -value("minus2_ln_bayes_max"):
             return False
-    return ctx.joint.gain_z(reference.held, ex.held)[1] >= -value("holdout_z_min")
+    return True
+
+
+def admissible(ctx: Context, ex: Explanation, reference: Explanation) -> bool:
+    """``ex`` may be the answer: it is :func:`strong` and not worse on the held-out data than ``reference``
+    (the search's own end) by more than ``holdout_z_min`` standard errors."""
+    return strong(ctx, ex) and ctx.joint.gain_z(reference.held, ex.held)[1] >= -value("holdout_z_min")
 
 
 def _final(ctx: Context, line_best: Explanation) -> Explanation:
     """The most probable admissible explanation met anywhere in the search (the lines' ends, and the sets
-    their removals and swaps fitted): one score decides, not the path that led there."""
-    ranked = sorted((e for e in ctx.visited.values() if e.valid and e.score < line_best.score),
+    their removals and swaps fitted): one score decides, not the path that led there. Candidates enter
+    the search on positive evidence; only an explanation whose every effect holds with very strong
+    evidence is an answer (the scenario as given is one, with none)."""
+    ranked = sorted((e for e in ctx.visited.values() if e.valid and e.score <= line_best.score),
                     key=lambda e: e.score)
     for e in ranked[:int(value("final_candidates"))]:
         if admissible(ctx, e, line_best):
             return e
-    return line_best
+    # no admissible one among those: the most probable strong one (the empty explanation is strong)
+    return next(e for e in sorted((e for e in ctx.visited.values() if e.valid), key=lambda e: e.score)
+                if strong(ctx, e))
 
 
 def _scope(ctx: Context, i: int, names: list) -> str:

@@ -343,7 +343,7 @@ def screen(joint: Joint, raws, opt: Option, lik: Likelihood, priors: Priors, chi
         why.append("at_bound")
     if z.size and z.max() > value("plausible_max_prior_sigmas"):
         why.append("implausible")
-    if not ev["score"] < value("minus2_ln_bayes_max"):
+    if not ev["score"] < value("minus2_ln_bayes_enter"):
         why.append("weak_evidence")
     if not chi2 < chi2_cur:
         why.append("no_gain")
