@@ -381,10 +381,13 @@ def _canopy_candidates(c: dict, suffix: str, deployed: bool) -> list[Candidate]:
             infl = {"model": "power", "fill_time_s": 0.5, "gain": 1.0, "exponent": 2.0}
             changes[pre + "inflation"] = infl
             starts[pre + "inflation.fill_time_s"] = 0.5
+        fill = (pre + "inflation.fill_time_s", *box("fill_time_s", 0.0), infl["fill_time_s"] if stated else 0.0)
         out.append(Candidate("inflation", f"canopy fill time and opening overshoot{suffix}", _setter(changes),
-                             [(pre + "inflation.fill_time_s", *box("fill_time_s", 0.0),
-                               infl["fill_time_s"] if stated else 0.0),
-                              (pre + "inflation.gain", *box("gain", 0.0), infl.get("gain", 1.0))], starts=starts))
+                             [fill, (pre + "inflation.gain", *box("gain", 0.0), infl.get("gain", 1.0))], starts=starts))
+        # the fill time alone at the stated overshoot: in K = gain (t / t_fill)^2 the two move the force
+        # through the fill alike (only gain / t_fill^2 shows until the fill ends), so a record often
+        # resolves the fill time and not both
+        out.append(Candidate("inflation", f"canopy fill time{suffix}", _setter(changes), [fill], starts=starts))
     return out
 
 
