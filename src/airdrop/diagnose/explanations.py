@@ -5,7 +5,7 @@ Laplace evidence of all its parameters together against the scenario as given,
 
     S = Delta(-2 ln L) + z^T z + ln det(I + S F S) + sum of the effects' prior penalties,
 
-with the AR(1) likelihood of its own residuals (:mod:`airdrop.diagnose.scoring`): lower is more
+with the likelihood of its own residuals (:mod:`airdrop.diagnose.scoring`): lower is more
 probable, and the posterior probability of an explanation among those visited is proportional to
 ``exp(-S / 2)`` (Kass & Raftery 1995; equal prior odds of explanations besides the effects' own).
 
@@ -50,7 +50,6 @@ from .search import (
     profile_basis,
     screen,
     spec_key,
-    train_fit,
     write_values,
 )
 
@@ -68,7 +67,7 @@ class Context:
     chi2_0: float
     held_0: np.ndarray
     pool_threads: int
-    lik0: Likelihood  # the AR(1) likelihood of the baseline's residuals r0
+    lik0: Likelihood  # the likelihood against the baseline's residuals r0
     segments: list  # (flight, channel, where, entry mask) for the at-noise test and the misfit left
     visited: dict = dataclasses.field(default_factory=dict)  # frozenset of option indices -> Explanation
     screens: dict = dataclasses.field(default_factory=dict)  # option index -> its latest screen result
@@ -227,7 +226,7 @@ def _scored(ctx: Context, members, specs, raws, x, jac, r) -> Explanation:
     """An explanation at values ``x`` (residuals ``r``, Jacobian ``jac``): its score, held-out residuals and
     whether its values are plausible and inside their boxes."""
     score, dev = whole_score(ctx, members, specs, x, r, jac)
-    held = ctx.joint.holdout_residuals(raws, specs, train_fit(ctx.joint, specs, x, jac, r))
+    held = ctx.joint.held_out(raws, specs, x, jac, r)
     ex = Explanation(list(members), specs, x, float(np.sum(r ** 2)), r, held, score, dev)
     centre, sigma, _ = ctx.priors.of([(s.name, s.lo, s.hi, s.prior_centre) for s in specs])
     z = np.abs((x - centre) / sigma)
@@ -442,26 +441,35 @@ def search(setups, max_effects: int, progress, pool_threads: int, swaps: int | N
     return ctx, best
 
 
-def admissible(ctx: Context, ex: Explanation, reference: Explanation) -> bool:
-    """``ex`` may replace ``reference`` (the search's own end): every effect of ``ex`` holds given the others
-    (very strong evidence against ``ex`` without it) and ``ex`` is not worse on the held-out data than
-    ``reference`` by more than ``holdout_z_min`` standard errors."""
+def strong(ctx: Context, ex: Explanation) -> bool:
+    """Every effect of ``ex`` holds given the others: without it the explanation is worse by very strong
+    evidence (criteria ``minus2_ln_bayes_max``)."""
     for a in ex.members:
         without = fit_explanation(ctx, [i for i in ex.members if i != a], _starts(ex))
         if without.score - ex.score < -value("minus2_ln_bayes_max"):
             return False
-    return ctx.joint.gain_z(reference.held, ex.held)[1] >= -value("holdout_z_min")
+    return True
+
+
+def admissible(ctx: Context, ex: Explanation, reference: Explanation) -> bool:
+    """``ex`` may be the answer: it is :func:`strong` and not worse on the held-out data than ``reference``
+    (the search's own end) by more than ``holdout_z_min`` standard errors."""
+    return strong(ctx, ex) and ctx.joint.gain_z(reference.held, ex.held)[1] >= -value("holdout_z_min")
 
 
 def _final(ctx: Context, line_best: Explanation) -> Explanation:
     """The most probable admissible explanation met anywhere in the search (the lines' ends, and the sets
-    their removals and swaps fitted): one score decides, not the path that led there."""
-    ranked = sorted((e for e in ctx.visited.values() if e.valid and e.score < line_best.score),
+    their removals and swaps fitted): one score decides, not the path that led there. Candidates enter
+    the search on positive evidence; only an explanation whose every effect holds with very strong
+    evidence is an answer (the scenario as given is one, with none)."""
+    ranked = sorted((e for e in ctx.visited.values() if e.valid and e.score <= line_best.score),
                     key=lambda e: e.score)
     for e in ranked[:int(value("final_candidates"))]:
         if admissible(ctx, e, line_best):
             return e
-    return line_best
+    # no admissible one among those: the most probable strong one (the empty explanation is strong)
+    return next(e for e in sorted((e for e in ctx.visited.values() if e.valid), key=lambda e: e.score)
+                if strong(ctx, e))
 
 
 def _scope(ctx: Context, i: int, names: list) -> str:
