@@ -384,12 +384,10 @@ def _canopy_candidates(c: dict, suffix: str, deployed: bool) -> list[Candidate]:
         fill = (pre + "inflation.fill_time_s", *box("fill_time_s", 0.0), infl["fill_time_s"] if stated else 0.0)
         out.append(Candidate("inflation", f"canopy fill time and opening overshoot{suffix}", _setter(changes),
                              [fill, (pre + "inflation.gain", *box("gain", 0.0), infl.get("gain", 1.0))], starts=starts))
-        if not stated:
-            # where the scenario gives no opening, the simplest one first: a fill without overshoot. In
-            # K = gain (t / t_fill)^2 the two move the force through the fill alike (only gain / t_fill^2
-            # shows until the fill ends), so a record often resolves the fill time and not both. Where the
-            # scenario states its opening, its overshoot is as much in question as its fill time.
-            out.append(Candidate("inflation", f"canopy fill time{suffix}", _setter(changes), [fill], starts=starts))
+        # the fill time alone at the stated overshoot: in K = gain (t / t_fill)^2 the two move the force
+        # through the fill alike (only gain / t_fill^2 shows until the fill ends), so a record often
+        # resolves the fill time and not both
+        out.append(Candidate("inflation", f"canopy fill time{suffix}", _setter(changes), [fill], starts=starts))
     return out
 
 
