@@ -364,6 +364,9 @@ def _finish(setups, ctx, ex, channels) -> dict:
     names = [s.name for s in setups]
     accepted = accepted_table(ctx, ex, names)
     _parameter_table(ctx, ex, accepted)
+    # the cause first: the effect the data need most (the largest loss of evidence without it), not the
+    # one that happened to enter the search first
+    accepted.sort(key=lambda a: a["minus2_ln_bayes"])
     parts = [p for i in ex.members for p in ctx.opts[i].parts]
     ext_raws = write_values(ctx.raws0, parts, ex.specs, _written_values(ex, accepted))
     sims1 = ctx.joint.simulate(ext_raws, [], np.zeros((1, 0)))
