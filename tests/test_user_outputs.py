@@ -164,8 +164,11 @@ def test_montecarlo_progress_on_a_pipe_and_no_leftover_chunks(tmp_path):
 
 def test_ctrl_c_says_what_was_kept_and_how_to_resume(tmp_path):
     out = tmp_path / "mc"
-    args = [sys.executable, "-m", "airdrop", "montecarlo", str(SMALL), "-n", "3000", "--chunk-size", "20", "--out",
-            str(out), "-v"]
+    # one job: chunks are flown and written one after another, so the first is on disk long before the
+    # last (with a worker pool on a loaded machine the results can arrive in a burst at the end, and the
+    # interrupt then came after the run had finished)
+    args = [sys.executable, "-m", "airdrop", "montecarlo", str(SMALL), "-n", "3000", "--chunk-size", "20", "--jobs", "1",
+            "--out", str(out), "-v"]
     env = {k: v for k, v in os.environ.items() if k != "AIRDROP_DEBUG"}
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
     deadline = time.monotonic() + 300
