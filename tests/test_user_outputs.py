@@ -170,21 +170,15 @@ def test_ctrl_c_says_what_was_kept_and_how_to_resume(tmp_path):
     args = [sys.executable, "-m", "airdrop", "montecarlo", str(SMALL), "-n", "3000", "--chunk-size", "20", "--jobs", "1",
             "--out", str(out), "-v"]
     env = {k: v for k, v in os.environ.items() if k != "AIRDROP_DEBUG"}
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+    # the child takes Ctrl-C as a terminal would deliver it: a suite started in the background by a
+    # non-interactive shell inherits SIGINT ignored (POSIX), and Python then installs no KeyboardInterrupt
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 300
     while not list((out / "chunks").glob("chunk_*.parquet")) and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.2)
-    # Ctrl-C again while the run goes on: on a fast idle machine a first interrupt sent just after the first
-    # chunk was lost and the run finished (cause not found; a C library's own signal handling is suspected)
-    for _ in range(20):
-        proc.send_signal(signal.SIGINT)
-        try:
-            _, err = proc.communicate(timeout=1.0)
-            break
-        except subprocess.TimeoutExpired:
-            continue
-    else:
-        _, err = proc.communicate(timeout=120)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "samples are kept in finished chunk files" in err and "resume with: airdrop montecarlo" in err
     resume = err.split("resume with: airdrop ")[1].splitlines()[0].split()
