@@ -78,7 +78,6 @@ class Likelihood:
         self.labels = labels
         self.n_channels = n_channels
         self.nc = np.array([int(np.sum(labels == c)) for c in range(n_channels)])
-        self.rho = ar1(r_current, labels, n_channels)
         self.s0 = np.maximum(per_channel_rss(r_current, labels, n_channels), 1e-300)
         self.d0 = self.deviance(r_current)
 
@@ -115,9 +114,6 @@ class Likelihood:
                 F += (m[c] / self.nc[c]) * (jac[sel].T @ jac[sel]) / (s[c] / self.nc[c])
         return F
 
-    def parts(self, r: np.ndarray):
-        """(lag-1 correlation, sum of squares) of each channel of ``r``."""
-        return ar1(r, self.labels, self.n_channels), per_channel_rss(r, self.labels, self.n_channels)
 
 
 def _prior_scaled_eigenvalues(F: np.ndarray, sigma) -> np.ndarray:
@@ -148,4 +144,4 @@ def evidence(lik: Likelihood, r: np.ndarray, jac: np.ndarray, x, centre, sigma) 
     return {"score": float(score) if math.isfinite(score) else math.inf, "deviance_change": d_dev,
             "prior_penalty": float(z @ z), "occam": occam, "identified": ok,
             "min_information_ratio": float(eig0.min()) if eig0.size else math.inf,
-            "data_std": [float(v) for v in data_std], "residual_ar1": [float(v) for v in lik.parts(r)[0]]}
+            "data_std": [float(v) for v in data_std], "residual_ar1": [float(v) for v in ar1(r, lik.labels, lik.n_channels)]}
